@@ -1,0 +1,54 @@
+# redelta: every target bootstraps what it needs (venv, pip, colcon build) and is idempotent.
+SHELL := /bin/bash
+.SHELLFLAGS := -eu -o pipefail -c
+PYTHON ?= python3
+VENV := .venv
+VENV_STAMP := $(VENV)/.requirements-installed
+WS := ros2_ws
+BUILD_STAMP := $(WS)/install/.redelta-built
+WS_SOURCES := $(shell find $(WS)/src -type f -not -path '*/__pycache__/*' -not -name '*.pyc' 2>/dev/null)
+OUTPUT ?= output
+# Every shell that runs our code: the venv, then the colcon overlay.
+ENV := source $(VENV)/bin/activate && source $(WS)/install/setup.bash &&
+PYTEST_ARGS ?=
+
+.PHONY: setup test test-core test-node test-integration demo bench lint clean
+
+setup: $(BUILD_STAMP)
+
+$(VENV_STAMP): requirements.txt
+	@test -x $(VENV)/bin/python || $(PYTHON) -m venv $(VENV)
+	$(VENV)/bin/python -m pip install --quiet --upgrade pip
+	$(VENV)/bin/python -m pip install --quiet -r requirements.txt
+	@touch $@
+
+$(BUILD_STAMP): $(VENV_STAMP) $(WS_SOURCES)
+	source $(VENV)/bin/activate && cd $(WS) && \
+	  colcon --log-base log build --base-paths src --event-handlers console_cohesion- summary- \
+	  > /dev/null 2> build-stderr.log || { cat build-stderr.log; exit 1; }
+	@rm -f $(WS)/build-stderr.log
+	@touch $@
+
+test: setup
+	$(ENV) python -m pytest tests $(PYTEST_ARGS)
+
+test-core: setup
+	$(ENV) python -m pytest tests/core $(PYTEST_ARGS)
+
+test-node: setup
+	$(ENV) python -m pytest tests/node $(PYTEST_ARGS)
+
+test-integration: setup
+	$(ENV) python -m pytest tests/integration $(PYTEST_ARGS)
+
+demo: setup
+	$(ENV) python -m redelta_core.showcase --output $(OUTPUT)
+
+bench: setup
+	$(ENV) python bench/run.py --output $(OUTPUT)/bench
+
+lint: setup
+	$(VENV)/bin/flake8 --max-line-length 99 $(WS)/src tests bench
+
+clean:
+	rm -rf $(WS)/build $(WS)/install $(WS)/log

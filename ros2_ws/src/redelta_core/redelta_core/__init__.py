@@ -1,0 +1,12 @@
+"""redelta_core: the pure numerical core of redelta (numpy/scipy, never rclpy).
+
+Kinematics and exact rigid-body dynamics of an n-arm Delta robot (:class:`Robot`, loaded with
+:func:`load_robot`), the redundancy-resolving torque distributor and force capability.
+"""
+
+from .config import load_robot, robot_from_dict
+from .errors import RobotConfigError, UnreachableError
+from .robot import ArmState, ForwardKinematicsResult, Robot
+
+__all__ = ['ArmState', 'ForwardKinematicsResult', 'Robot', 'RobotConfigError',
+           'UnreachableError', 'load_robot', 'robot_from_dict']

@@ -1,0 +1,465 @@
+"""Kinematics and exact rigid-body dynamics of an n-arm (n >= 3) Delta robot (n-RRPaR).
+
+Conventions (../shared/DESIGN.md, fixed):
+
+* Base frame: origin at the centre of the base, z up, platform below the base (z < 0).
+  SI units (m, s, kg, N, N m), radians.
+* Arm i: base joint A_i = r_b (cos a_i, sin a_i, 0), joint axis u_i = (-sin a_i, cos a_i, 0).
+* Joint angle q_i = 0 with the upper arm horizontal and radially outward, q_i > 0 downward:
+  elbow B_i = R_z(a_i) (r_b + l1 cos q_i, 0, -l1 sin q_i).
+* Platform attachment C_i = p + R_z(a_i) (r_p, 0, 0); loop closure |C_i - B_i| = l2.
+* Jacobian J (n x 3): qdot = J pdot, row i = s_i^T / (s_i . dB_i/dq_i), s_i = C_i - B_i.
+* Statics: F = J^T tau.
+
+Every public method accepts one point, shape (3,), or k points, shape (k, 3), and returns
+arrays with the same leading shape (no Python loop over points).
+"""
+
+from dataclasses import dataclass, field, replace
+from itertools import combinations
+
+import numpy as np
+
+from .errors import UnreachableError
+
+
+# Kinetic-energy coefficients of one parallelogram (two rods of mass m_r each), expressed as
+# multiples of m_r:  T_rods = 1/2 PLATFORM |C'|^2 + 1/2 ELBOW |B'|^2 + CROSS (B' . C').
+# Exact: each uniform rod has T = (m_r / 6)(|B'|^2 + |C'|^2 + B' . C'), so two rods give
+# 1/2 (2/3) |B'|^2 + 1/2 (2/3) |C'|^2 + (1/3) B' . C'.
+_ROD_COEFFICIENTS = {
+    'exact': {'platform': 2.0 / 3.0, 'elbow': 2.0 / 3.0, 'cross': 1.0 / 3.0},
+    # Classic lumped simplification: half of each rod at the elbow, half at the platform.
+    'lumped': {'platform': 1.0, 'elbow': 1.0, 'cross': 0.0},
+}
+
+
+@dataclass(frozen=True)
+class ArmState:
+    """Kinematic quantities of every arm at k platform positions (all in the base frame).
+
+    q: (k, n) joint angles, rad.  elbow: (k, n, 3) B_i, m.  forearm: (k, n, 3) s_i = C_i - B_i.
+    elbow_tangent: (k, n, 3) dB_i/dq_i, m/rad.  elbow_curvature: (k, n, 3) d2B_i/dq_i2.
+    transmission: (k, n) s_i . dB_i/dq_i, m^2/rad (0 at an arm singularity).
+    jacobian: (k, n, 3) J, rad/m.
+    """
+
+    q: np.ndarray
+    elbow: np.ndarray
+    forearm: np.ndarray
+    elbow_tangent: np.ndarray
+    elbow_curvature: np.ndarray
+    transmission: np.ndarray
+    jacobian: np.ndarray
+
+
+@dataclass(frozen=True)
+class ForwardKinematicsResult:
+    """Platform position for measured joint angles.
+
+    position: (3,) or (k, 3), m.  residual: (n,) or (k, n), m: |C_i - B_i| - l2_i per arm at
+    the returned position (zero when the joint angles are consistent).  rms_residual: () or
+    (k,), m.
+    """
+
+    position: np.ndarray
+    residual: np.ndarray
+    rms_residual: np.ndarray
+
+
+@dataclass(frozen=True)
+class Robot:
+    """An n-arm Delta robot: geometry, inertia and actuators, one entry per arm.
+
+    Per-arm arrays have shape (n,). Use :func:`redelta_core.load_robot` to build one from a YAML
+    file; the constructor trusts its inputs (validation lives in the loader).
+
+    Parameters
+    ----------
+    name : str
+    angles : (n,) arm angles a_i, rad.
+    base_radius, platform_radius, upper_arm_length, forearm_length : (n,) m.
+    upper_arm_mass : (n,) kg.  upper_arm_com : (n,) m from the joint.
+    upper_arm_inertia : (n,) kg m^2 about the joint axis (reflected rotor and gear included).
+    forearm_rod_mass : (n,) kg, ONE rod of the parallelogram.  elbow_mass : (n,) kg.
+    platform_mass : kg (platform + payload).
+    torque_max, torque_min : (n,) N m actuator limits (torque_min <= 0 <= torque_max).
+    torque_constant : (n,) N m / A at the joint.  winding_resistance : (n,) Ohm.
+    gravity : (3,) m/s^2 in the base frame.
+    joint_names : tuple of n str.
+    rod_model : 'exact' (default) or 'lumped' (comparison only).
+    """
+
+    name: str
+    angles: np.ndarray
+    base_radius: np.ndarray
+    platform_radius: np.ndarray
+    upper_arm_length: np.ndarray
+    forearm_length: np.ndarray
+    upper_arm_mass: np.ndarray
+    upper_arm_com: np.ndarray
+    upper_arm_inertia: np.ndarray
+    forearm_rod_mass: np.ndarray
+    elbow_mass: np.ndarray
+    platform_mass: float
+    torque_max: np.ndarray
+    torque_min: np.ndarray
+    torque_constant: np.ndarray
+    winding_resistance: np.ndarray
+    gravity: np.ndarray
+    joint_names: tuple
+    rod_model: str = 'exact'
+    source: str = '<dict>'
+    _cache: dict = field(default_factory=dict, repr=False, compare=False)
+
+    def __post_init__(self):
+        if self.rod_model not in _ROD_COEFFICIENTS:
+            raise ValueError(f"rod_model: expected 'exact' or 'lumped', got {self.rod_model!r}")
+        rod = _ROD_COEFFICIENTS[self.rod_model]
+        cos_a, sin_a = np.cos(self.angles), np.sin(self.angles)
+        c = self._cache
+        c['cos'], c['sin'] = cos_a, sin_a
+        # Platform attachment offset d_i = C_i - p, (n, 3).
+        c['attachment'] = np.stack(
+            [self.platform_radius * cos_a, self.platform_radius * sin_a, np.zeros(self.n)],
+            axis=1)
+        m_r = self.forearm_rod_mass
+        l1 = self.upper_arm_length
+        c['kinetic_platform_mass'] = self.platform_mass + rod['platform'] * np.sum(m_r)
+        c['arm_inertia'] = self.upper_arm_inertia + (self.elbow_mass + rod['elbow'] * m_r) * l1**2
+        c['cross_mass'] = rod['cross'] * m_r
+        # Potential energy: V = -g . (m_p p + sum m_c (A + r_c u) + m_e B + m_r (B + C)).
+        c['gravity_platform_mass'] = self.platform_mass + np.sum(m_r)
+        # dV/dq_i = -(m_c r_c / l1 + m_e + m_r) g . dB_i/dq_i.
+        c['gravity_arm_mass'] = self.upper_arm_mass * self.upper_arm_com / l1 + self.elbow_mass + m_r
+        c['triple'] = _best_triple(cos_a * self.base_radius, sin_a * self.base_radius)
+
+    # ------------------------------------------------------------------ basic properties
+    @property
+    def n(self):
+        """Number of arms (actuators)."""
+        return int(self.angles.shape[0])
+
+    def with_payload(self, payload_mass):
+        """A copy with ``payload_mass`` kg added to the platform."""
+        return replace(self, platform_mass=self.platform_mass + float(payload_mass), _cache={})
+
+    def with_rod_model(self, rod_model):
+        """A copy using ``rod_model`` ('exact' or 'lumped') for the forearm rods."""
+        return replace(self, rod_model=rod_model, _cache={})
+
+    def copper_loss(self, tau):
+        """Copper losses P = sum_i R_i (tau_i / k_i)^2, W.  tau: (..., n) N m -> (...)."""
+        current = np.asarray(tau, dtype=float) / self.torque_constant
+        return np.sum(self.winding_resistance * current**2, axis=-1)
+
+    # ------------------------------------------------------------------ kinematics
+    def _arm_frame(self, points):
+        """Platform points in every arm's frame relative to its base joint.
+
+        Returns (ex, ey, ez), each (k, n): e = R_z(-a_i) p + (r_p - r_b, 0, 0).
+        """
+        c = self._cache
+        x, y, z = points[:, 0:1], points[:, 1:2], points[:, 2:3]
+        ex = c['cos'] * x + c['sin'] * y + (self.platform_radius - self.base_radius)
+        ey = -c['sin'] * x + c['cos'] * y
+        ez = np.broadcast_to(z, ex.shape)
+        return ex, ey, ez
+
+    def _closure(self, points):
+        """Loop-closure terms: ex cos q - ez sin q = K with R^2 = ex^2 + ez^2.
+
+        Returns (ex, ez, K, discriminant = R^2 - K^2), each (k, n). The arm reaches the point
+        iff discriminant >= 0.
+        """
+        ex, ey, ez = self._arm_frame(points)
+        l1, l2 = self.upper_arm_length, self.forearm_length
+        big_k = (ex**2 + ey**2 + ez**2 + l1**2 - l2**2) / (2.0 * l1)
+        return ex, ez, big_k, ex**2 + ez**2 - big_k**2
+
+    def reachable(self, points, margin=0.0):
+        """Whether each point is reachable by every arm.
+
+        points: (3,) or (k, 3), m.  margin: required sin of the angle between the upper arm and
+        the forearm plane, so margin > 0 keeps away from the arm singularities at the workspace
+        boundary (0: the exact reachable set).  Returns bool () or (k,).
+        """
+        pts, single = _as_points(points)
+        ex, ez, big_k, disc = self._closure(pts)
+        with np.errstate(invalid='ignore'):
+            ok = np.all(disc >= (margin**2) * (ex**2 + ez**2), axis=1)
+        ok &= np.all(np.isfinite(pts), axis=1)
+        return ok[0] if single else ok
+
+    def inverse_kinematics(self, points):
+        """Joint angles q (rad) of the elbow-out branch for platform positions p (m).
+
+        Closed form per arm: ex cos q - ez sin q = K  =>  q = -atan2(ez, ex) -+ atan2(sqrt(R^2
+        - K^2), K); the branch with the elbow farther from the base axis (larger cos q) is
+        taken.  (3,) -> (n,), (k, 3) -> (k, n).  Raises UnreachableError naming the arm.
+        """
+        return self._solve_ik(*_as_points(points))
+
+    def _solve_ik(self, pts, single):
+        ex, ez, big_k, disc = self._closure(pts)
+        bad = ~(disc >= 0.0)
+        if np.any(bad):
+            row, arm = np.argwhere(bad)[0]
+            raise UnreachableError(arm, pts[row], None if single else int(row),
+                                   float(self.angles[arm]))
+        phi = np.arctan2(ez, ex)
+        theta = np.arctan2(np.sqrt(disc), big_k)
+        q_minus, q_plus = -phi - theta, -phi + theta
+        q = np.where(np.cos(q_minus) >= np.cos(q_plus), q_minus, q_plus)
+        q = np.mod(q + np.pi, 2.0 * np.pi) - np.pi
+        return q[0] if single else q
+
+    def elbow_positions(self, q):
+        """Elbow positions B_i (m, base frame).  q: (n,) -> (n, 3); (k, n) -> (k, n, 3)."""
+        q = np.asarray(q, dtype=float)
+        c = self._cache
+        radial = self.base_radius + self.upper_arm_length * np.cos(q)
+        return np.stack([c['cos'] * radial, c['sin'] * radial,
+                         -self.upper_arm_length * np.sin(q)], axis=-1)
+
+    def arm_state(self, points):
+        """All per-arm kinematic quantities at points p: an :class:`ArmState` with k rows."""
+        pts, _ = _as_points(points)
+        return self._arm_state(pts)
+
+    def _arm_state(self, pts):
+        q = self._solve_ik(pts, False)
+        c = self._cache
+        l1 = self.upper_arm_length
+        cq, sq = np.cos(q), np.sin(q)
+        radial = self.base_radius + l1 * cq
+        elbow = np.stack([c['cos'] * radial, c['sin'] * radial, -l1 * sq], axis=-1)
+        tangent = np.stack([-l1 * sq * c['cos'], -l1 * sq * c['sin'], -l1 * cq], axis=-1)
+        curvature = np.stack([-l1 * cq * c['cos'], -l1 * cq * c['sin'], l1 * sq], axis=-1)
+        forearm = pts[:, None, :] + c['attachment'] - elbow
+        transmission = np.einsum('knj,knj->kn', forearm, tangent)
+        jac = forearm / transmission[..., None]
+        return ArmState(q, elbow, forearm, tangent, curvature, transmission, jac)
+
+    def jacobian(self, points):
+        """Jacobian J (rad/m) with qdot = J pdot: (3,) -> (n, 3); (k, 3) -> (k, n, 3).
+
+        Row i = s_i^T / (s_i . dB_i/dq_i), s_i = C_i - B_i.  Raises UnreachableError.
+        """
+        pts, single = _as_points(points)
+        jac = self._arm_state(pts).jacobian
+        return jac[0] if single else jac
+
+    def conditioning(self, points):
+        """Inverse condition number sigma_min / sigma_max of J at each point, in [0, 1].
+
+        1 is isotropic; it tends to 0 at arm singularities (workspace boundary, where J grows
+        unbounded) and at parallel singularities (forearms failing to span 3-D).  Unreachable
+        points give 0.  (3,) -> (), (k, 3) -> (k,).
+        """
+        pts, single = _as_points(points)
+        out = np.zeros(pts.shape[0])
+        ok = self.reachable(pts)
+        if np.any(ok):
+            with np.errstate(divide='ignore', invalid='ignore'):
+                sv = np.linalg.svd(self._arm_state(pts[ok]).jacobian, compute_uv=False)
+                ratio = sv[:, -1] / sv[:, 0]
+            out[ok] = np.where(np.isfinite(ratio), ratio, 0.0)
+        return out[0] if single else out
+
+    def forward_kinematics(self, q, full_output=False, iterations=8):
+        """Platform position p (m) for joint angles q (rad).
+
+        A closed-form trilateration on the three best-spread arms, then Gauss-Newton on all n
+        arms minimising sum_i (|p + d_i - B_i(q_i)| - l2_i)^2, so for n > 3 the result is the
+        consistent least-squares solution.  The lower intersection (platform below the
+        elbows) is taken.  (n,) -> (3,), (k, n) -> (k, 3).  With ``full_output`` returns a
+        :class:`ForwardKinematicsResult` holding the per-arm residual (m).
+        """
+        q = np.asarray(q, dtype=float)
+        single = q.ndim == 1
+        qk = np.atleast_2d(q)
+        if qk.shape[-1] != self.n:
+            raise ValueError(f'q: expected {self.n} joint angles per row, got {qk.shape[-1]}')
+        centres = self.elbow_positions(qk) - self._cache['attachment']   # (k, n, 3)
+        radii = self.forearm_length
+        i, j, m = self._cache['triple']
+        p = _trilaterate(centres[:, i], centres[:, j], centres[:, m], radii[i], radii[j],
+                         radii[m])
+        for _ in range(iterations):
+            diff = p[:, None, :] - centres
+            dist = np.linalg.norm(diff, axis=2)
+            residual = dist - radii
+            unit = diff / dist[..., None]
+            normal = np.einsum('kni,knj->kij', unit, unit)
+            rhs = np.einsum('kni,kn->ki', unit, residual)
+            p = p - np.linalg.solve(normal, rhs[..., None])[..., 0]
+        residual = np.linalg.norm(p[:, None, :] - centres, axis=2) - radii
+        if single:
+            p, residual = p[0], residual[0]
+        if not full_output:
+            return p
+        return ForwardKinematicsResult(p, residual, np.sqrt(np.mean(residual**2, axis=-1)))
+
+    def joint_velocities(self, points, velocities):
+        """qdot = J pdot, rad/s.  (3,),(3,) -> (n,); (k,3),(k,3) -> (k,n)."""
+        pts, single = _as_points(points)
+        vel = np.broadcast_to(np.asarray(velocities, dtype=float), pts.shape)
+        qd = np.einsum('knj,kj->kn', self._arm_state(pts).jacobian, vel)
+        return qd[0] if single else qd
+
+    def joint_accelerations(self, points, velocities, accelerations):
+        """qddot (rad/s^2) for platform motion (p, pdot, pddot).
+
+        Differentiating s_i . (pdot - B_i' qdot_i) = 0 gives
+        qddot_i = J_i pddot + (|pdot - B_i' qdot_i|^2 - qdot_i^2 s_i . B_i'') / (s_i . B_i').
+        Shapes as :meth:`joint_velocities`.
+        """
+        pts, single = _as_points(points)
+        st = self._arm_state(pts)
+        vel = np.broadcast_to(np.asarray(velocities, dtype=float), pts.shape)
+        acc = np.broadcast_to(np.asarray(accelerations, dtype=float), pts.shape)
+        qd, bias = self._velocity_terms(st, vel)
+        qdd = np.einsum('knj,kj->kn', st.jacobian, acc) + bias
+        return qdd[0] if single else qdd
+
+    @staticmethod
+    def _velocity_terms(st, vel):
+        """qdot (k, n) and the velocity part of qddot, gamma = Jdot pdot (k, n)."""
+        qd = np.einsum('knj,kj->kn', st.jacobian, vel)
+        forearm_rate = vel[:, None, :] - st.elbow_tangent * qd[..., None]
+        gamma = (np.einsum('knj,knj->kn', forearm_rate, forearm_rate)
+                 - qd**2 * np.einsum('knj,knj->kn', st.forearm, st.elbow_curvature))
+        return qd, gamma / st.transmission
+
+    # ------------------------------------------------------------------ dynamics
+    def _dynamics_terms(self, pts, vel):
+        """Mass matrix M (k,3,3), bias h (k,3) and Jacobian (k,n,3) at (p, v)."""
+        c = self._cache
+        st = self._arm_state(pts)
+        jac, tangent = st.jacobian, st.elbow_tangent
+        qd, gamma = self._velocity_terms(st, vel)
+        inertia, cross = c['arm_inertia'], c['cross_mass']
+        # M = m_p' I + sum_i [I_i J_i J_i^T + x_i (B_i' J_i^T + J_i B_i'^T)]
+        jj = np.einsum('n,kni,knj->kij', inertia, jac, jac)
+        bj = np.einsum('n,kni,knj->kij', cross, tangent, jac)
+        mass = jj + bj + np.swapaxes(bj, 1, 2)
+        mass += c['kinetic_platform_mass'] * np.eye(3)
+        # h = sum_i [x_i (B_i'' qd_i^2 + B_i' gamma_i) + J_i I_i gamma_i] + G(p)
+        g = self.gravity
+        arm_force = inertia * gamma - c['gravity_arm_mass'] * (tangent @ g)
+        bias = (np.einsum('kn,knj->kj', cross * qd**2, st.elbow_curvature)
+                + np.einsum('kn,knj->kj', cross * gamma, tangent)
+                + np.einsum('kn,knj->kj', arm_force, jac)
+                - c['gravity_platform_mass'] * g)
+        return mass, bias, jac
+
+    def mass_matrix(self, points):
+        """Task-space mass matrix M(p), kg: (3,) -> (3, 3); (k, 3) -> (k, 3, 3).
+
+        From T = 1/2 pdot^T M(p) pdot with every moving body (platform, upper arms, elbows,
+        rods); symmetric positive definite inside the workspace.
+        """
+        pts, single = _as_points(points)
+        mass, _, _ = self._dynamics_terms(pts, np.zeros_like(pts))
+        return mass[0] if single else mass
+
+    def task_wrench(self, points, velocities, accelerations, external_force=None):
+        """Task wrench W (N, base frame) that makes the platform follow (p, pdot, pddot).
+
+        W = M(p) pddot + h(p, pdot) - F_ext, derived by Lagrange from the exact body energies
+        of DESIGN.md; any tau with J^T tau = W realises the motion.  p, pdot, pddot,
+        F_ext: (3,) -> (3,); (k, 3) -> (k, 3).  Raises UnreachableError.
+        """
+        pts, single = _as_points(points)
+        vel = np.broadcast_to(np.asarray(velocities, dtype=float), pts.shape)
+        acc = np.broadcast_to(np.asarray(accelerations, dtype=float), pts.shape)
+        mass, bias, _ = self._dynamics_terms(pts, vel)
+        wrench = np.einsum('kij,kj->ki', mass, acc) + bias
+        if external_force is not None:
+            wrench = wrench - np.asarray(external_force, dtype=float)
+        return wrench[0] if single else wrench
+
+    def gravity_wrench(self, points):
+        """Static wrench that holds the platform still against gravity, N: W(p, 0, 0)."""
+        pts, single = _as_points(points)
+        zero = np.zeros_like(pts)
+        wrench = self.task_wrench(pts, zero, zero)
+        return wrench[0] if single else wrench
+
+    def forward_dynamics(self, points, velocities, tau, external_force=None):
+        """Platform acceleration pddot = M^-1 (J^T tau + F_ext - h(p, pdot)), m/s^2.
+
+        The exact inverse of :meth:`task_wrench`.  tau: (n,) or (k, n) N m.
+        """
+        pts, single = _as_points(points)
+        vel = np.broadcast_to(np.asarray(velocities, dtype=float), pts.shape)
+        tau = np.broadcast_to(np.asarray(tau, dtype=float), (pts.shape[0], self.n))
+        mass, bias, jac = self._dynamics_terms(pts, vel)
+        rhs = np.einsum('kni,kn->ki', jac, tau) - bias
+        if external_force is not None:
+            rhs = rhs + np.asarray(external_force, dtype=float)
+        acc = np.linalg.solve(mass, rhs[..., None])[..., 0]
+        return acc[0] if single else acc
+
+    # ------------------------------------------------------------------ workspace
+    def workspace_bounds(self):
+        """Axis-aligned box (lower (3,), upper (3,)) in m that contains the whole workspace."""
+        reach = np.max(self.base_radius + self.upper_arm_length + self.forearm_length
+                       - self.platform_radius)
+        depth = np.max(self.upper_arm_length + self.forearm_length)
+        return np.array([-reach, -reach, -depth]), np.array([reach, reach, depth])
+
+    def workspace_grid(self, spacing=0.02, margin=0.0, z_max=0.0):
+        """Reachable points of a regular grid of ``spacing`` m covering the workspace below
+        ``z_max``, (k, 3).  margin as in :meth:`reachable`."""
+        lower, upper = self.workspace_bounds()
+        upper[2] = min(upper[2], z_max)
+        axes = [np.arange(lo, hi + 0.5 * spacing, spacing) for lo, hi in zip(lower, upper)]
+        grid = np.stack(np.meshgrid(*axes, indexing='ij'), axis=-1).reshape(-1, 3)
+        return grid[self.reachable(grid, margin)]
+
+
+def _as_points(points):
+    """(3,) or (k, 3) -> ((k, 3) float array, single flag)."""
+    pts = np.asarray(points, dtype=float)
+    if pts.ndim == 1 and pts.shape[0] == 3:
+        return pts[None, :], True
+    if pts.ndim == 2 and pts.shape[1] == 3:
+        return pts, False
+    raise ValueError(f'points: expected shape (3,) or (k, 3), got {pts.shape}')
+
+
+def _best_triple(x, y):
+    """Indices of the three base joints spanning the largest triangle (best-conditioned
+    trilateration)."""
+    best, best_area = (0, 1, 2), -1.0
+    for i, j, m in combinations(range(len(x)), 3):
+        area = abs((x[j] - x[i]) * (y[m] - y[i]) - (x[m] - x[i]) * (y[j] - y[i]))
+        if area > best_area + 1e-12:
+            best, best_area = (i, j, m), area
+    return best
+
+
+def _trilaterate(c1, c2, c3, r1, r2, r3):
+    """Lower intersection of three spheres (centres (k, 3), radii scalars), (k, 3).
+
+    Where the spheres do not meet (inconsistent data) the point closest to the two-sphere
+    circle is returned, which Gauss-Newton then refines.
+    """
+    d21 = c2 - c1
+    d = np.linalg.norm(d21, axis=1)
+    ex = d21 / d[:, None]
+    d31 = c3 - c1
+    i = np.einsum('kj,kj->k', ex, d31)
+    ey = d31 - i[:, None] * ex
+    j = np.linalg.norm(ey, axis=1)
+    ey = ey / j[:, None]
+    ez = np.cross(ex, ey)
+    x = (r1**2 - r2**2 + d**2) / (2.0 * d)
+    y = (r1**2 - r3**2 + i**2 + j**2) / (2.0 * j) - i * x / j
+    z = np.sqrt(np.maximum(r1**2 - x**2 - y**2, 0.0))
+    base = c1 + x[:, None] * ex + y[:, None] * ey
+    # Take the intersection below the plane of the centres.
+    sign = np.where(ez[:, 2] > 0.0, -1.0, 1.0)
+    return base + (sign * z)[:, None] * ez

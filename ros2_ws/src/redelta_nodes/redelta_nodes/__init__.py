@@ -1,0 +1,1 @@
+"""redelta_nodes: rclpy adapters around redelta_core (one node per module)."""
