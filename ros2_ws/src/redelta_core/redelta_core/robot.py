@@ -131,7 +131,8 @@ class Robot:
         # Potential energy: V = -g . (m_p p + sum m_c (A + r_c u) + m_e B + m_r (B + C)).
         c['gravity_platform_mass'] = self.platform_mass + np.sum(m_r)
         # dV/dq_i = -(m_c r_c / l1 + m_e + m_r) g . dB_i/dq_i.
-        c['gravity_arm_mass'] = self.upper_arm_mass * self.upper_arm_com / l1 + self.elbow_mass + m_r
+        c['gravity_arm_mass'] = (self.upper_arm_mass * self.upper_arm_com / l1
+                                 + self.elbow_mass + m_r)
         c['triple'] = _best_triple(cos_a * self.base_radius, sin_a * self.base_radius)
 
     # ------------------------------------------------------------------ basic properties
