@@ -1,0 +1,186 @@
+"""Force capability: the largest force the platform can exert along a direction (statics).
+
+At a reachable point p (zero velocity) the actuators with torque_min <= tau <= torque_max
+produce exactly the platform forces of the zonotope
+
+    Z(p) = {J^T tau : torque_min <= tau <= torque_max} = c + sum_i g_i [-1, 1],
+    c = J^T (tau_max + tau_min) / 2,   g_i = J_i^T (tau_max,i - tau_min,i) / 2,
+
+(J: (n, 3), row J_i; F = J^T tau by virtual work).  With the bias b (the static force that
+holds the platform against gravity, ``robot.gravity_wrench(p)``, when ``gravity=True``; else 0)
+the capability along the unit direction d is
+
+    lambda(d) = max {lambda : b + lambda d in Z(p)}    (N).
+
+'optimal' (the exact optimum over the null space of J^T, i.e. the linear program
+max lambda s.t. J^T tau = b + lambda d, tau in the box) is evaluated in closed form: in 3-D every
+facet normal of Z is parallel to some n_ij = g_i x g_j (i < j), the support function is
+h(n) = n . c + sum_k |n . g_k|, so Z = {F : |n_ij . (F - c)| <= s_ij = sum_k |n_ij . g_k|}
+and
+
+    lambda(d) = min over pairs with n . d != 0 of (s - sign(n . d) n . (b - c)) / |n . d|.
+
+'scaling' (the scaling-factor method of the classic studies): tau_0 = J (J^T J)^-1 d (the
+minimum-norm torques for d), tau_b = J (J^T J)^-1 b, and lambda is the largest scale keeping
+tau_b + lambda tau_0 inside the limits.  It is feasible for the LP, so scaling <= optimal, with
+equality for n = 3 (J square: the torques are unique).
+
+Conventions of the results: unreachable points (and poses where J is not finite) give NaN;
+points where the bias itself is not realisable (b outside Z, e.g. a payload too heavy to hold)
+give 0 (nothing is left for an extra force), for both methods.  Every function is vectorised
+over points, directions and generator pairs (no Python loop over points); the points are
+processed in chunks of ``chunk`` to bound memory.
+"""
+
+import numpy as np
+
+_METHODS = ('optimal', 'scaling')
+# A generator pair whose cross product is below this fraction of |g_i| |g_j| is (nearly)
+# parallel: it spans no facet.
+_PARALLEL_TOLERANCE = 1e-12
+
+
+def _points(points):
+    pts = np.asarray(points, dtype=float)
+    if pts.ndim == 1 and pts.shape[0] == 3:
+        return pts[None, :], True
+    if pts.ndim == 2 and pts.shape[1] == 3:
+        return pts, False
+    raise ValueError(f'points: expected shape (3,) or (k, 3), got {pts.shape}')
+
+
+def unit_directions(directions):
+    """Normalise directions (3,) or (m, 3) to unit length, (m, 3); rejects zero/non-finite."""
+    dirs = np.asarray(directions, dtype=float)
+    if dirs.ndim == 1 and dirs.shape[0] == 3:
+        dirs = dirs[None, :]
+    if dirs.ndim != 2 or dirs.shape[1] != 3:
+        raise ValueError(f'directions: expected shape (3,) or (m, 3), got {dirs.shape}')
+    norm = np.linalg.norm(dirs, axis=1)
+    if not np.all(np.isfinite(norm)) or np.any(norm <= 0.0):
+        raise ValueError('directions: every direction must be finite and non-zero')
+    return dirs / norm[:, None]
+
+
+def _check_method(method):
+    if method not in _METHODS:
+        raise ValueError(f"method: expected 'optimal' or 'scaling', got {method!r}")
+
+
+def _chunks(robot, pts, gravity, chunk):
+    """Yield (rows, J (c, n, 3), b (c, 3)) for the reachable points with a finite J."""
+    ok = np.flatnonzero(robot.reachable(pts))
+    for start in range(0, ok.size, chunk):
+        rows = ok[start:start + chunk]
+        sub = pts[rows]
+        jac = robot.jacobian(sub)
+        finite = np.all(np.isfinite(jac), axis=(1, 2))
+        rows, sub, jac = rows[finite], sub[finite], jac[finite]
+        if rows.size == 0:
+            continue
+        bias = robot.gravity_wrench(sub) if gravity else np.zeros_like(sub)
+        yield rows, jac, bias
+
+
+def _zonotope_facets(jac, lower, upper, bias):
+    """Unit facet-normal candidates and offsets of Z for k Jacobians.
+
+    Returns normals (k, P, 3) (zero rows for parallel pairs), s (k, P) = sum_k |n . g_k|,
+    e (k, P) = n . (b - c), valid (k, P)."""
+    half = 0.5 * (upper - lower)
+    gens = jac * half[None, :, None]                                   # (k, n, 3)
+    centre = np.einsum('knj,n->kj', jac, 0.5 * (upper + lower))        # (k, 3)
+    first, second = np.triu_indices(jac.shape[1], 1)
+    normals = np.cross(gens[:, first], gens[:, second])                # (k, P, 3)
+    length = np.linalg.norm(normals, axis=2)
+    gen_len = np.linalg.norm(gens, axis=2)
+    valid = length > _PARALLEL_TOLERANCE * gen_len[:, first] * gen_len[:, second]
+    normals = normals / np.where(valid, length, 1.0)[..., None]
+    normals[~valid] = 0.0
+    spread = np.abs(np.einsum('kpj,knj->kpn', normals, gens)).sum(axis=2)
+    offset = np.einsum('kpj,kj->kp', normals, bias - centre)
+    return normals, spread, offset, valid
+
+
+def _optimal(jac, lower, upper, bias, dirs):
+    normals, spread, offset, valid = _zonotope_facets(jac, lower, upper, bias)
+    along = np.einsum('kpj,mj->kpm', normals, dirs)                    # n . d
+    numerator = spread[..., None] - np.sign(along) * offset[..., None]
+    with np.errstate(divide='ignore', invalid='ignore'):
+        ratio = np.where(np.abs(along) > 1e-15, numerator / np.abs(along), np.inf)
+    lam = np.min(ratio, axis=1)                                        # (k, m)
+    inside = np.all(~valid | (spread - np.abs(offset) >= -1e-12 * spread), axis=1)
+    lam = np.where(inside[:, None], np.maximum(lam, 0.0), 0.0)
+    return np.where(np.isfinite(lam), lam, np.nan)
+
+
+def _min_norm_map(jac):
+    """A = J (J^T J)^-1, (k, n, 3): tau = A F is the minimum-norm solution of J^T tau = F."""
+    gram = np.einsum('kni,knj->kij', jac, jac)
+    return np.einsum('kni,kij->knj', jac, np.linalg.inv(gram))
+
+
+def _scaling(jac, lower, upper, bias, dirs):
+    amap = _min_norm_map(jac)
+    tau_dir = np.einsum('knj,mj->knm', amap, dirs)                     # (k, n, m)
+    tau_bias = np.einsum('knj,kj->kn', amap, bias)[..., None]          # (k, n, 1)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        up = (upper[None, :, None] - tau_bias) / tau_dir
+        down = (lower[None, :, None] - tau_bias) / tau_dir
+        ratio = np.where(tau_dir > 0.0, up, np.where(tau_dir < 0.0, down, np.inf))
+    lam = np.min(ratio, axis=1)
+    inside = np.all((tau_bias[..., 0] <= upper) & (tau_bias[..., 0] >= lower), axis=1)
+    lam = np.where(inside[:, None], np.maximum(lam, 0.0), 0.0)
+    return np.where(np.isfinite(lam), lam, np.nan)
+
+
+def force_capability(robot, points, directions, method='optimal', gravity=False, chunk=20000):
+    """Largest force (N) the platform can exert at ``points`` along ``directions``.
+
+    points: (k, 3) or (3,) m, base frame.  directions: (m, 3) or (3,), normalised here.
+    method: 'optimal' (exact, closed-form zonotope) or 'scaling' (scaling-factor method).
+    gravity: if True the actuators also hold the static load robot.gravity_wrench(p).
+    Returns (k, m) N ((m,) for one point); NaN where the point is unreachable, 0 where the
+    bias alone exceeds the torque limits.
+    """
+    _check_method(method)
+    pts, single = _points(points)
+    dirs = unit_directions(directions)
+    lower = np.asarray(robot.torque_min, dtype=float)
+    upper = np.asarray(robot.torque_max, dtype=float)
+    out = np.full((pts.shape[0], dirs.shape[0]), np.nan)
+    kernel = _optimal if method == 'optimal' else _scaling
+    for rows, jac, bias in _chunks(robot, pts, gravity, chunk):
+        out[rows] = kernel(jac, lower, upper, bias, dirs)
+    return out[0] if single else out
+
+
+def isotropic_force(robot, points, method='optimal', gravity=False, chunk=20000):
+    """The force (N) the robot can exert in every direction at once: min over all unit d.
+
+    Exact closed form: the distance from the bias b to the boundary of the feasible force set.
+    'optimal': Z is the zonotope, distance = min over facet normals of s - |n . (b - c)|.
+    'scaling': the feasible set of the scaling method is {F : tau_min <= A F <= tau_max},
+    A = J (J^T J)^-1, so the distance is min_i min(tau_max,i - A_i b, A_i b - tau_min,i) / |A_i|.
+    points (k, 3) -> (k,), (3,) -> (); NaN unreachable, 0 if b is not realisable.
+    """
+    _check_method(method)
+    pts, single = _points(points)
+    lower = np.asarray(robot.torque_min, dtype=float)
+    upper = np.asarray(robot.torque_max, dtype=float)
+    out = np.full(pts.shape[0], np.nan)
+    for rows, jac, bias in _chunks(robot, pts, gravity, chunk):
+        if method == 'optimal':
+            _, spread, offset, valid = _zonotope_facets(jac, lower, upper, bias)
+            slack = np.where(valid, spread - np.abs(offset), np.inf)
+            dist = np.min(slack, axis=1)
+        else:
+            amap = _min_norm_map(jac)
+            tau_bias = np.einsum('knj,kj->kn', amap, bias)
+            row_len = np.linalg.norm(amap, axis=2)
+            with np.errstate(divide='ignore', invalid='ignore'):
+                slack = np.minimum(upper - tau_bias, tau_bias - lower) / row_len
+            dist = np.min(np.where(row_len > 0.0, slack, np.inf), axis=1)
+        dist = np.maximum(dist, 0.0)
+        out[rows] = np.where(np.isfinite(dist), dist, np.nan)
+    return out[0] if single else out

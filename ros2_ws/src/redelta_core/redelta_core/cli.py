@@ -1,0 +1,100 @@
+"""The ``redelta`` command: topology studies on robot YAMLs.
+
+    redelta capability config/robots/*.yaml [--output output/capability] [--plane-z -0.775]
+                       [--spacing 0.04] [--plane-spacing 0.01] [--method both] [--gravity]
+    redelta energy config/robots/*.yaml [--output output/energy] [--payload 0]
+                   [--v-max 3] [--a-max 30] [--j-max 1000] [--rate 1000]
+
+Also runs as ``python -m redelta_core.cli ...``.  Exit status 0 on success, 2 on bad input
+(the message names the file and key).
+"""
+
+import argparse
+import sys
+
+from .errors import RobotConfigError, UnreachableError
+from .study import CYCLE_LIMITS, run_capability_study, run_energy_study
+
+
+def _parser():
+    parser = argparse.ArgumentParser(
+        prog='redelta', description='redelta topology studies (force capability, energy).')
+    sub = parser.add_subparsers(dest='command', required=True)
+
+    cap = sub.add_parser('capability', help='force maps and workspace statistics',
+                         description='Force capability of each robot: maps on a horizontal '
+                         'plane, statistics over the common 3-D workspace grid, both methods.')
+    cap.add_argument('robots', nargs='+', help='robot YAML files (e.g. config/robots/*.yaml)')
+    cap.add_argument('--output', default='output/capability', help='output folder')
+    cap.add_argument('--plane-z', type=float, default=-0.775,
+                     help='height of the force-map plane, m (default: mid-workspace -0.775)')
+    cap.add_argument('--spacing', type=float, default=0.04,
+                     help='3-D workspace grid spacing, m (default 0.04)')
+    cap.add_argument('--plane-spacing', type=float, default=0.01,
+                     help='force-map grid spacing, m (default 0.01)')
+    cap.add_argument('--margin', type=float, default=0.05,
+                     help='reachability margin (sin of the arm-forearm angle) that keeps the '
+                     'grid away from the arm singularities of the boundary (default 0.05)')
+    cap.add_argument('--method', choices=('both', 'optimal', 'scaling'), default='both')
+    cap.add_argument('--gravity', action='store_true',
+                     help='the actuators also hold the static platform load')
+    cap.add_argument('--no-plots', action='store_true', help='write only CSV/JSON/tables')
+    cap.add_argument('--quiet', action='store_true', help='no progress bar')
+
+    energy = sub.add_parser('energy', help='copper-loss energy of a pick-and-place cycle',
+                            description='25/305/25 mm pick-and-place cycle (ruckig, rest to '
+                            'rest), distributed by pinv, qp-energy and qp-capacity.')
+    energy.add_argument('robots', nargs='+', help='robot YAML files')
+    energy.add_argument('--output', default='output/energy', help='output folder')
+    energy.add_argument('--payload', type=float, default=0.0, help='payload mass, kg')
+    energy.add_argument('--v-max', type=float, default=CYCLE_LIMITS['v_max'],
+                        help='velocity limit per axis, m/s (default 3)')
+    energy.add_argument('--a-max', type=float, default=CYCLE_LIMITS['a_max'],
+                        help='acceleration limit per axis, m/s^2 (default 30)')
+    energy.add_argument('--j-max', type=float, default=CYCLE_LIMITS['j_max'],
+                        help='jerk limit per axis, m/s^3 (default 1000)')
+    energy.add_argument('--rate', type=float, default=1000.0, help='sample rate, Hz')
+    energy.add_argument('--plane-z', type=float, default=-0.775,
+                        help='height of the cycle\'s pick and place points, m')
+    energy.add_argument('--no-plots', action='store_true')
+    energy.add_argument('--quiet', action='store_true')
+    return parser
+
+
+def main(argv=None):
+    """Entry point of the ``redelta`` console script; returns the exit status."""
+    args = _parser().parse_args(argv)
+    try:
+        if args.command == 'capability':
+            methods = ('optimal', 'scaling') if args.method == 'both' else (args.method,)
+            for name in ('spacing', 'plane_spacing'):
+                if not getattr(args, name) > 0.0:
+                    raise ValueError(f'--{name.replace("_", "-")}: must be > 0 m')
+            summary = run_capability_study(
+                args.robots, args.output, plane_z=args.plane_z, spacing=args.spacing,
+                plane_spacing=args.plane_spacing, methods=methods, gravity=args.gravity,
+                margin=args.margin, plots=not args.no_plots, progress=not args.quiet)
+            print((_read(args.output, 'capability_table.txt')).rstrip())
+            print(f'{summary["workspace_points"]} common grid points; '
+                  f'{summary["total_time_s"]:.2f} s; files in {args.output}')
+        else:
+            start = (-0.1525, 0.0, args.plane_z)
+            summary = run_energy_study(
+                args.robots, args.output, payload=args.payload, v_max=args.v_max,
+                a_max=args.a_max, j_max=args.j_max, rate=args.rate, start=start,
+                plots=not args.no_plots, progress=not args.quiet)
+            print(_read(args.output, 'energy_table.txt').rstrip())
+            print(f'files in {args.output}')
+    except (RobotConfigError, UnreachableError, ValueError, OSError, RuntimeError) as exc:
+        print(f'redelta {args.command}: error: {exc}', file=sys.stderr)
+        return 2
+    return 0
+
+
+def _read(folder, name):
+    from pathlib import Path
+    return (Path(folder) / name).read_text()
+
+
+if __name__ == '__main__':
+    sys.exit(main())

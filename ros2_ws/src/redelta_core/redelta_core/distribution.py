@@ -1,0 +1,465 @@
+"""Redundancy resolution: the actuator torques tau (N m) that realise a platform wrench W (N).
+
+With n >= 3 arms every tau with J(p)^T tau = W moves the platform the same way (J: (n, 3),
+qdot = J pdot, so F = J^T tau by virtual work; base frame, SI units).  The choice among them is
+the redundancy (DESIGN.md, "Torque distribution"):
+
+* ``method='pinv'``: tau = J (J^T J)^-1 W, the minimum-norm solution (the classic choice).
+* ``method='qp'``: the quadratic program, solved with OSQP::
+
+      minimise    tau^T H tau                       H = diag(h), h > 0
+      subject to  J^T tau = W
+                  lb <= tau <= ub
+
+  where the box [lb, ub] collects the torque limits [torque_min, torque_max], the optional rate
+  limit |tau - tau_prev| <= dtau, the optional preload band (tau_i sign(pre_i) >= |pre_i|) and
+  the disabled actuators (lb = ub = 0).  ``weighting='energy'`` takes h_i = R_i / k_i^2, so
+  tau^T H tau is the copper loss sum R_i (tau_i / k_i)^2 in W; ``'capacity'`` takes
+  h_i = 1 / tau_max_i^2 (the torques relative to each motor's size); an array is an explicit
+  diagonal.
+
+Fast path (exact, not an approximation): when no bound is active the KKT conditions of the QP
+are solved in closed form by the weighted minimum-norm solution
+tau* = D J (J^T D J)^-1 W with D = H^-1 (disabled actuators: D_ii = 0).  If tau* satisfies every
+bound it *is* the QP optimum, so OSQP is called only when some bound is active.
+
+Best effort: when W cannot be realised inside the box the result is lexicographic: first the
+torques inside the box that minimise |J^T tau - W|^2 (the force achieved, F* = J^T tau, is
+unique since the objective is strictly convex in F), then, among those, the one minimising
+tau^T H tau.  Both stages are OSQP problems set up once.
+
+Never raises inside :meth:`TorqueDistributor.solve` for bad numbers: the returned torques are
+always finite and inside [torque_min, torque_max] (disabled actuators exactly 0), and the
+:class:`DistributionStatus` says what happened.
+"""
+
+import enum
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import osqp
+from scipy import sparse
+
+from .errors import UnreachableError
+
+# Scale-free rank test of the 3x3 SPD matrix M = J^T D J: det(M) / (M_00 M_11 M_22) lies in
+# (0, 1] (Hadamard's inequality) and tends to 0 as the active arms stop spanning 3-D.
+_RANK_TOLERANCE = 1e-12
+# Equality residual (N) under which J^T tau = W counts as realised.
+_RESIDUAL_TOLERANCE = 1e-6
+
+_OSQP_SETTINGS = dict(eps_abs=1e-9, eps_rel=1e-9, polishing=True, polish_refine_iter=5,
+                      verbose=False, warm_starting=True, max_iter=20000,
+                      eps_prim_inf=1e-7, eps_dual_inf=1e-7)
+_SOLVED = osqp.SolverStatus.OSQP_SOLVED
+_SOLVED_INACCURATE = osqp.SolverStatus.OSQP_SOLVED_INACCURATE
+_INFEASIBLE = (osqp.SolverStatus.OSQP_PRIMAL_INFEASIBLE,
+               osqp.SolverStatus.OSQP_PRIMAL_INFEASIBLE_INACCURATE)
+
+
+class DistributionStatus(enum.Enum):
+    """Outcome of one :meth:`TorqueDistributor.solve` call (``.value`` is a short string)."""
+
+    OK = 'ok'                          # J^T tau = W within 1e-6 N, every bound respected
+    SATURATED = 'saturated'            # W not realisable inside the bounds: best effort
+    INFEASIBLE = 'infeasible'          # < 3 independent working arms or conflicting bounds
+    INVALID_INPUT = 'invalid_input'    # non-finite / malformed p, W or J: tau = 0
+
+
+@dataclass
+class DistributionResult:
+    """Result of :meth:`TorqueDistributor.solve`.
+
+    tau: (n,) N m, finite, inside [torque_min, torque_max], disabled actuators exactly 0.
+    status: :class:`DistributionStatus`.  residual: (3,) N, J^T tau - W (NaN for invalid input).
+    solve_time: s, wall time of the call (time.perf_counter).  copper_loss: W,
+    sum R_i (tau_i / k_i)^2.  message: '' when OK, else the reason.
+    solver: which route produced tau: 'pinv', 'closed_form', 'osqp', 'best_effort', 'fallback'
+    or 'none' (invalid input).
+    """
+
+    tau: np.ndarray
+    status: DistributionStatus
+    residual: np.ndarray
+    solve_time: float
+    copper_loss: float
+    message: str = ''
+    solver: str = 'closed_form'
+
+
+def weighting_diagonal(robot, weighting):
+    """Diagonal h (n,) of H for ``weighting`` 'energy' (R_i / k_i^2, W / (N m)^2),
+    'capacity' (1 / tau_max_i^2) or an explicit positive array (n,)."""
+    if isinstance(weighting, str):
+        if weighting == 'energy':
+            return np.asarray(robot.winding_resistance / robot.torque_constant**2, dtype=float)
+        if weighting == 'capacity':
+            return 1.0 / np.asarray(robot.torque_max, dtype=float)**2
+        raise ValueError(f"weighting: expected 'energy', 'capacity' or an array of {robot.n} "
+                         f'positive weights, got {weighting!r}')
+    h = np.asarray(weighting, dtype=float)
+    if h.shape != (robot.n,) or not np.all(np.isfinite(h)) or np.any(h <= 0.0):
+        raise ValueError(f'weighting: expected {robot.n} finite positive weights, got {h!r}')
+    return h.copy()
+
+
+class TorqueDistributor:
+    """Torque distribution for one robot: ``solve(p, W)`` -> :class:`DistributionResult`.
+
+    Parameters
+    ----------
+    robot : Robot
+    method : 'pinv' or 'qp' (see module docstring).
+    weighting : 'energy', 'capacity' or (n,) positive diagonal of H (qp only).
+    rate_limit : None, float or (n,) N m per solve: |tau - tau_prev| <= dtau, tau_prev being the
+        torques returned by the previous call (any status; zeros after invalid input).  In
+        'pinv' the min-norm torques are clipped to the rate window.
+    preload : None or (n,) signed N m: actuator i keeps tau_i sign(pre_i) >= |pre_i| (against
+        gear backlash); 0 = no band.  qp only ('pinv' has no null space to use, it ignores it).
+    disabled : indices of actuators held at exactly 0 N m (failed or switched off).
+
+    The OSQP problems are set up once in the constructor with a fixed sparsity pattern
+    (equality rows J^T with all 3n entries structurally nonzero, then identity rows for the
+    box); each call only updates the numbers and solves warm-started.
+    """
+
+    def __init__(self, robot, method='qp', weighting='energy', rate_limit=None, preload=None,
+                 disabled=()):
+        self.robot = robot
+        n = self.n = robot.n
+        self.torque_min = np.array(robot.torque_min, dtype=float)
+        self.torque_max = np.array(robot.torque_max, dtype=float)
+        self._copper = np.asarray(robot.winding_resistance / robot.torque_constant**2,
+                                  dtype=float)
+        self._rate = None
+        if rate_limit is not None:
+            rate = np.broadcast_to(np.asarray(rate_limit, dtype=float), (n,)).copy()
+            if not np.all(np.isfinite(rate)) or np.any(rate <= 0.0):
+                raise ValueError(f'rate_limit: expected a positive N m per solve (scalar or '
+                                 f'{n} values), got {rate_limit!r}')
+            self._rate = rate
+        pre = np.zeros(n) if preload is None else np.asarray(preload, dtype=float)
+        if pre.shape != (n,) or not np.all(np.isfinite(pre)):
+            raise ValueError(f'preload: expected {n} finite signed torques (N m), got {preload!r}')
+        if np.any(pre > self.torque_max) or np.any(pre < self.torque_min):
+            raise ValueError(f'preload: {pre.tolist()} N m exceeds the torque limits '
+                             f'[{self.torque_min.tolist()}, {self.torque_max.tolist()}]')
+        self._preload = pre
+        self._pre_lo = np.where(pre > 0.0, pre, -np.inf)
+        self._pre_hi = np.where(pre < 0.0, pre, np.inf)
+        self._tau_prev = None
+
+        # --- OSQP main QP: x = tau; A = [J^T; I_n] stored column by column (tau_j: rows
+        # 0, 1, 2 = J[j, :], row 3 + j = 1), so Ax is the (n, 4) buffer below, flattened.
+        self._ax = np.ones((n, 4))
+        self._ax[:, :3] = 1.0
+        indices = np.column_stack([np.tile([0, 1, 2], (n, 1)), 3 + np.arange(n)]).ravel()
+        a_main = sparse.csc_matrix((self._ax.ravel().copy(), indices, 4 * np.arange(n + 1)),
+                                   shape=(n + 3, n))
+        self._lower = np.zeros(n + 3)
+        self._upper = np.zeros(n + 3)
+        self._h = np.ones(n)
+        p_main = sparse.csc_matrix((self._h.copy(), np.arange(n), np.arange(n + 1)),
+                                   shape=(n, n))
+        self._qp = osqp.OSQP()
+        self._qp.setup(p_main, np.zeros(n), a_main, -np.ones(n + 3), np.ones(n + 3),
+                       **_OSQP_SETTINGS)
+        # --- OSQP best-effort stage 1: x = (tau, s), min |s|^2 s.t. J^T tau - s = W, box.
+        self._ax_lsq = np.ones(4 * n + 3)
+        self._ax_lsq[4 * n:] = -1.0
+        idx_lsq = np.concatenate([indices, [0, 1, 2]])
+        ptr_lsq = np.concatenate([4 * np.arange(n + 1), 4 * n + np.arange(1, 4)])
+        a_lsq = sparse.csc_matrix((self._ax_lsq.copy(), idx_lsq, ptr_lsq), shape=(n + 3, n + 3))
+        p_lsq = sparse.csc_matrix((np.ones(3), np.arange(n, n + 3),
+                                   np.concatenate([np.zeros(n + 1, dtype=int), [1, 2, 3]])),
+                                  shape=(n + 3, n + 3))
+        self._lsq = osqp.OSQP()
+        self._lsq.setup(p_lsq, np.zeros(n + 3), a_lsq, -np.ones(n + 3), np.ones(n + 3),
+                        **_OSQP_SETTINGS)
+
+        self._active = np.ones(n, dtype=bool)
+        self.method = None
+        self.set_method(method)
+        self.weighting = None
+        self.set_weighting(weighting)
+        self.set_disabled(disabled)
+
+    # ------------------------------------------------------------------ configuration
+    def set_method(self, method):
+        """Switch between 'pinv' and 'qp' (no rebuild: both share the set-up problems)."""
+        if method not in ('pinv', 'qp'):
+            raise ValueError(f"method: expected 'pinv' or 'qp', got {method!r}")
+        self.method = method
+
+    def set_weighting(self, weighting):
+        """Change H ('energy', 'capacity' or (n,) diagonal); updates P of the QP once."""
+        h = weighting_diagonal(self.robot, weighting)
+        # The argmin is invariant to a positive scale of H; normalising keeps OSQP's scaling
+        # well conditioned whatever the units of an explicit diagonal.
+        self._h = h / np.max(h)
+        self._hinv = 1.0 / self._h
+        self._qp.update(Px=self._h.copy())
+        self.weighting = weighting if isinstance(weighting, str) else h
+        self._update_masks()
+
+    def set_disabled(self, indices):
+        """Hold the actuators ``indices`` at exactly 0 N m (others enabled); bounds only."""
+        idx = np.asarray(list(indices), dtype=int).ravel()
+        if np.any(idx < 0) or np.any(idx >= self.n):
+            raise ValueError(f'disabled: actuator indices must lie in 0..{self.n - 1}, '
+                             f'got {idx.tolist()}')
+        active = np.ones(self.n, dtype=bool)
+        active[idx] = False
+        self._active = active
+        self.disabled = tuple(sorted(set(idx.tolist())))
+        self._update_masks()
+
+    def _update_masks(self):
+        if not hasattr(self, '_hinv'):
+            return
+        act = self._active
+        self._d_qp = np.where(act, self._hinv, 0.0)
+        self._d_pinv = act.astype(float)
+        self._hard_lo = np.where(act, self.torque_min, 0.0)
+        self._hard_hi = np.where(act, self.torque_max, 0.0)
+        self._static_lo = np.where(act, np.maximum(self.torque_min, self._pre_lo), 0.0)
+        self._static_hi = np.where(act, np.minimum(self.torque_max, self._pre_hi), 0.0)
+        self._n_active = int(np.count_nonzero(act))
+
+    def reset(self):
+        """Forget tau_prev (rate limit) and the OSQP warm start."""
+        self._tau_prev = None
+        self._qp.warm_start(x=np.zeros(self.n), y=np.zeros(self.n + 3))
+        self._lsq.warm_start(x=np.zeros(self.n + 3), y=np.zeros(self.n + 3))
+
+    @property
+    def tau_prev(self):
+        """Torques returned by the previous call (None after construction or reset)."""
+        return None if self._tau_prev is None else self._tau_prev.copy()
+
+    # ------------------------------------------------------------------ solve
+    def solve(self, p, W, jacobian=None):
+        """Distribute the platform wrench W (3,) N at position p (3,) m.
+
+        jacobian: optional (n, 3) J(p) if the caller has it (then p is not used for
+        kinematics).  Returns a :class:`DistributionResult`; never raises for bad numbers.
+        """
+        start = time.perf_counter()
+        J, wrench, problem = self._validate(p, W, jacobian)
+        if problem is not None:
+            tau = np.zeros(self.n)
+            self._tau_prev = tau.copy()
+            return DistributionResult(tau, DistributionStatus.INVALID_INPUT,
+                                      np.full(3, np.nan), time.perf_counter() - start, 0.0,
+                                      problem, 'none')
+        if self.method == 'pinv':
+            tau, status, message, solver = self._solve_pinv(J, wrench)
+        else:
+            tau, status, message, solver = self._solve_qp(J, wrench)
+        residual = J.T @ tau - wrench
+        self._tau_prev = tau
+        return DistributionResult(tau, status, residual, time.perf_counter() - start,
+                                  float(self._copper @ (tau * tau)), message, solver)
+
+    def _validate(self, p, W, jacobian):
+        """(J, W, None) or (None, None, reason) for malformed or non-finite input."""
+        try:
+            wrench = np.asarray(W, dtype=float)
+        except (TypeError, ValueError) as exc:
+            return None, None, f'W: not a numeric (3,) array ({exc})'
+        if wrench.shape != (3,):
+            return None, None, f'W: expected shape (3,), got {wrench.shape}'
+        if not np.isfinite(wrench).all():
+            return None, None, f'W: non-finite wrench {wrench.tolist()} N'
+        if jacobian is None:
+            try:
+                point = np.asarray(p, dtype=float)
+                if point.shape != (3,) or not np.isfinite(point).all():
+                    return None, None, f'p: expected 3 finite coordinates (m), got {p!r}'
+                J = self.robot.jacobian(point)
+            except UnreachableError as exc:
+                return None, None, f'p: {exc}'
+            except (TypeError, ValueError) as exc:
+                return None, None, f'p: {exc}'
+        else:
+            try:
+                J = np.asarray(jacobian, dtype=float)
+            except (TypeError, ValueError) as exc:
+                return None, None, f'jacobian: not numeric ({exc})'
+            if J.shape != (self.n, 3):
+                return None, None, f'jacobian: expected shape ({self.n}, 3), got {J.shape}'
+        if not np.isfinite(J).all():
+            return None, None, 'jacobian: non-finite entries (singular or unreachable pose)'
+        return J, wrench, None
+
+    def _bounds(self):
+        """Per-call box [lb, ub] and the preload/rate conflicts (indices) it had to resolve."""
+        if self._rate is None or self._tau_prev is None:
+            return self._static_lo, self._static_hi, None
+        prev, rate = self._tau_prev, self._rate
+        lb = np.maximum(self._static_lo, prev - rate)
+        ub = np.minimum(self._static_hi, prev + rate)
+        conflict = lb > ub
+        if not conflict.any():
+            return lb, ub, None
+        # A disabled actuator drops to 0 at once (it is off, the rate limit cannot hold it);
+        # an enabled one cannot reach its preload band within one step: it moves towards the
+        # band as fast as the rate limit allows.
+        window_lo = np.maximum(self._hard_lo, prev - rate)
+        window_hi = np.minimum(self._hard_hi, prev + rate)
+        towards = np.clip(self._preload, window_lo, window_hi)
+        fixed = np.where(self._active, towards, 0.0)
+        lb = np.where(conflict, fixed, lb)
+        ub = np.where(conflict, fixed, ub)
+        clash = np.flatnonzero(conflict & self._active)
+        return lb, ub, (clash if clash.size else None)
+
+    def _closed_form(self, J, wrench, d):
+        """Weighted minimum-norm tau = D J (J^T D J)^-1 W, or None if J^T D J is singular.
+
+        The symmetric 3x3 system is solved by its adjugate in Python floats: cheaper than a
+        LAPACK call for one 3x3 and exact to rounding."""
+        jd = J * d[:, None]
+        (a, b, c), (_, e, f), (_, _, i) = (J.T @ jd).tolist()
+        co_a, co_b, co_c = e * i - f * f, c * f - b * i, b * f - c * e
+        det = a * co_a + b * co_b + c * co_c
+        if not det > _RANK_TOLERANCE * a * e * i:
+            return None
+        co_e, co_f, co_i = a * i - c * c, b * c - a * f, a * e - b * b
+        w0, w1, w2 = wrench.tolist()
+        x = ((co_a * w0 + co_b * w1 + co_c * w2) / det,
+             (co_b * w0 + co_e * w1 + co_f * w2) / det,
+             (co_c * w0 + co_f * w1 + co_i * w2) / det)
+        return jd @ x
+
+    def _rank_message(self):
+        if self._n_active < 3:
+            return (f'only {self._n_active} working actuators (disabled {list(self.disabled)}): '
+                    f'fewer than 3 independent arms, W cannot be controlled')
+        return (f'the {self._n_active} working arms do not span 3-D at this pose '
+                f'(singular J^T D J; disabled {list(self.disabled)})')
+
+    def _solve_pinv(self, J, wrench):
+        tau = self._closed_form(J, wrench, self._d_pinv)
+        status, messages = DistributionStatus.OK, []
+        if tau is None:
+            # Least-squares minimum-norm solution over the working arms.
+            tau = np.linalg.pinv((J * self._d_pinv[:, None]).T, rcond=1e-10) @ wrench
+            status, messages = DistributionStatus.INFEASIBLE, [self._rank_message()]
+        tau = np.where(self._active, tau, 0.0)
+        # Scaling-factor method: shrink the whole vector until the first motor saturates
+        # (keeps the direction of the force; the limits contain 0).
+        with np.errstate(divide='ignore', invalid='ignore'):
+            ratio = np.where(tau > 0.0, self.torque_max / tau,
+                             np.where(tau < 0.0, self.torque_min / tau, np.inf))
+        scale = float(np.min(ratio))
+        if scale < 1.0:
+            tau = tau * scale
+            if status is DistributionStatus.OK:
+                status = DistributionStatus.SATURATED
+            messages.append(f'min-norm torques scaled by {scale:.6g} to the torque limits')
+        if self._rate is not None and self._tau_prev is not None:
+            lo = np.maximum(self._hard_lo, self._tau_prev - self._rate)
+            hi = np.minimum(self._hard_hi, self._tau_prev + self._rate)
+            clipped = np.clip(tau, lo, hi)
+            if np.any(clipped != tau):
+                tau = clipped
+                if status is DistributionStatus.OK:
+                    status = DistributionStatus.SATURATED
+                messages.append('clipped to the rate limit')
+        return np.clip(tau, self.torque_min, self.torque_max), status, '; '.join(messages), 'pinv'
+
+    def _solve_qp(self, J, wrench):
+        lb, ub, clash = self._bounds()
+        tau = self._closed_form(J, wrench, self._d_qp)
+        rank_ok = tau is not None
+        if rank_ok and clash is None and np.all(tau >= lb) and np.all(tau <= ub):
+            return tau, DistributionStatus.OK, '', 'closed_form'
+        messages = []
+        if clash is not None:
+            messages.append(f'rate limit keeps actuators {clash.tolist()} outside their '
+                            f'preload band this step')
+        if not rank_ok:
+            messages.append(self._rank_message())
+        solver = 'osqp'
+        tau = None
+        if rank_ok:
+            tau, osqp_status = self._osqp_main(J, wrench, lb, ub)
+            if tau is None and osqp_status not in _INFEASIBLE:
+                messages.append(f'OSQP returned {osqp_status.name}')
+        if tau is None:
+            solver = 'best_effort'
+            tau, problem = self._best_effort(J, wrench, lb, ub)
+            if problem:
+                messages.append(problem)
+                solver = 'fallback'
+        residual = np.max(np.abs(J.T @ tau - wrench))
+        if clash is not None or not rank_ok:
+            status = DistributionStatus.INFEASIBLE
+        elif residual > _RESIDUAL_TOLERANCE:
+            status = DistributionStatus.SATURATED
+            messages.insert(0, f'W = {np.round(wrench, 6).tolist()} N is beyond the torque '
+                               f'box: least-squares best effort, residual {residual:.6g} N')
+        else:
+            status = DistributionStatus.OK
+        return tau, status, '; '.join(messages), solver
+
+    def _refine(self, J, wrench, tau, lb, ub):
+        """Newton step on J^T tau = W over the actuators strictly inside their bounds
+        (active set from OSQP kept): removes the ~1e-9 ADMM residual; kept only if it stays
+        inside the box and helps."""
+        free = (tau > lb + 1e-9) & (tau < ub - 1e-9)
+        r = wrench - J.T @ tau
+        delta = self._closed_form(J, r, np.where(free, self._d_qp, 0.0))
+        if delta is None:
+            return tau
+        candidate = tau + delta
+        if np.all(candidate >= lb) and np.all(candidate <= ub):
+            if np.max(np.abs(J.T @ candidate - wrench)) <= np.max(np.abs(r)):
+                return candidate
+        return tau
+
+    def _osqp_main(self, J, wrench, lb, ub):
+        """Solve the QP with OSQP; (tau, status), tau None unless solved to 1e-6 N."""
+        self._ax[:, :3] = J
+        self._lower[:3] = wrench
+        self._upper[:3] = wrench
+        self._lower[3:] = lb
+        self._upper[3:] = ub
+        self._qp.update(Ax=self._ax.ravel(), l=self._lower, u=self._upper)
+        result = self._qp.solve(raise_error=False)
+        status = osqp.SolverStatus(result.info.status_val)
+        if status not in (_SOLVED, _SOLVED_INACCURATE) or not np.all(np.isfinite(result.x)):
+            return None, status
+        tau = np.clip(result.x, lb, ub)
+        if np.max(np.abs(J.T @ tau - wrench)) > 1e-10 * (1.0 + np.max(np.abs(wrench))):
+            tau = self._refine(J, wrench, tau, lb, ub)
+        if np.max(np.abs(J.T @ tau - wrench)) > _RESIDUAL_TOLERANCE:
+            return None, status
+        return tau, status
+
+    def _best_effort(self, J, wrench, lb, ub):
+        """Lexicographic best effort inside [lb, ub]; (tau, problem or '')."""
+        n = self.n
+        self._ax_lsq[:4 * n].reshape(n, 4)[:, :3] = J
+        self._ax_lsq[:4 * n].reshape(n, 4)[:, 3] = 1.0
+        lower = np.concatenate([wrench, lb])
+        upper = np.concatenate([wrench, ub])
+        self._lsq.update(Ax=self._ax_lsq, l=lower, u=upper)
+        result = self._lsq.solve(raise_error=False)
+        status = osqp.SolverStatus(result.info.status_val)
+        if status not in (_SOLVED, _SOLVED_INACCURATE) or not np.all(np.isfinite(result.x)):
+            # Last resort, still inside the box: the closest box point to the min-norm
+            # solution.
+            guess = np.linalg.pinv((J * self._d_pinv[:, None]).T, rcond=1e-10) @ wrench
+            guess = np.where(np.isfinite(guess), guess, 0.0)
+            return np.clip(guess, lb, ub), f'best-effort OSQP returned {status.name}'
+        stage1 = np.clip(result.x[:n], lb, ub)
+        # Stage 2: among the torques that achieve F* = J^T tau_1 (exactly feasible: tau_1 is
+        # in the box), the one with the least tau^T H tau.
+        achieved = J.T @ stage1
+        tau, _ = self._osqp_main(J, achieved, lb, ub)
+        if tau is None:
+            return stage1, ''
+        return tau, ''
