@@ -13,6 +13,30 @@ Conventions (../shared/DESIGN.md, fixed):
 
 Every public method accepts one point, shape (3,), or k points, shape (k, 3), and returns
 arrays with the same leading shape (no Python loop over points).
+
+Dynamics (exact rigid-body model, derived by Lagrange in the platform coordinates p).
+With B_i' = dB_i/dq_i (|B_i'| = l1), Bdot_i = B_i' qdot_i and Cdot_i = pdot, the kinetic
+energy of platform, upper arms, elbows and the two uniform rods per arm is
+
+    T = 1/2 m_p' |pdot|^2 + sum_i [1/2 I_i' qdot_i^2 + x_i qdot_i B_i' . pdot]
+    m_p' = m_p + (2/3) sum_i m_r,i     I_i' = I_c,i + (m_e,i + (2/3) m_r,i) l1_i^2
+    x_i = m_r,i / 3                    (lumped model: m_p + sum m_r, I_c + (m_e + m_r) l1^2, 0)
+
+and the potential energy V = -g . (m_p p + sum_i [m_c (A_i + r_c u_i) + m_e B_i + m_r (B_i +
+C_i)]).  Treating (p, q) as coordinates, the equations of p and of each q_i are
+
+    E_p   = m_p' a + sum_i x_i (B_i'' qdot_i^2 + B_i' qddot_i) - (m_p + sum m_r) g
+    E_q,i = I_i' qddot_i + x_i B_i' . a - (m_c r_c / l1 + m_e + m_r) g . B_i'
+
+(the velocity-dependent cross terms of the q_i equation cancel).  Projecting with the
+virtual displacements (dp, J dp) and J^T tau + F_ext as the generalised force gives the task
+wrench W = J^T tau = E_p + J^T E_q - F_ext.  With qdot = J v and qddot = J a + gamma,
+gamma_i = (|v - B_i' qdot_i|^2 - qdot_i^2 s_i . B_i'') / (s_i . B_i'), this is
+W = M(p) a + h(p, v) - F_ext with
+
+    M = m_p' I + sum_i [I_i' J_i J_i^T + x_i (B_i' J_i^T + J_i B_i'^T)]
+    h = sum_i [x_i (B_i'' qdot_i^2 + B_i' gamma_i) + J_i (I_i' gamma_i
+        - (m_c r_c / l1 + m_e + m_r) g . B_i')] - (m_p + sum m_r) g.
 """
 
 from dataclasses import dataclass, field, replace
