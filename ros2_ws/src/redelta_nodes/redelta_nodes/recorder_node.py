@@ -1,0 +1,250 @@
+"""recorder: record topics as raw CDR into a rosbag2 bag (MCAP default, sqlite3 on request).
+
+Subscribes raw (the serialized bytes DDS delivered, never deserialised) to the topics listed in
+``topics`` or, when that list is empty, to every topic of the node's namespace (``scope:
+namespace``) or of the whole graph (``scope: all``), plus ``include_topics``; the graph is
+re-checked every ``discovery_period`` s so topics that appear later are recorded too.  Each
+message is written in its callback with its receive time on the node's clock (ns).  Under
+use_sim_time that is the latest /clock value received, taken from the recorder's own /clock
+subscription, created before any other so that within one executor wake-up /clock is handled
+first (a sim-time stamp never lags behind the /clock that caused the message); /clock is received
+best effort with a deep queue so that it matches any clock publisher.
+
+Subscriptions: keep last ``queue_depth`` (default 1000), reliable unless a publisher offers only
+best effort, transient local if every publisher offers it (what ``ros2 bag record`` does).  The
+publishers' offered QoS profiles are stored as topic metadata.
+
+Every ``flush_period`` s what was written is flushed to disk, so a recorder killed hard loses at
+most that much; ``python -m redelta_core.bags reindex <bag>`` then rebuilds the bag.  SIGINT or
+SIGTERM: the queued messages are drained, the bag is closed (metadata.yaml), exit 0.
+Bad parameters or an output that cannot be created: error on stderr, nothing created, exit 2.
+"""
+
+import signal
+import sys
+import time
+
+import rclpy
+from rcl_interfaces.msg import ParameterDescriptor, ParameterType
+from rclpy.exceptions import ParameterException
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+
+from redelta_core.bags import STORAGES, BagError, BagWriter
+from redelta_nodes.bag_support import UnknownTypeError, bag_qos, message_class
+
+EXIT_BAD_INPUT = 2
+CLOCK_TOPIC = '/clock'
+
+
+class ParameterError(ValueError):
+    pass
+
+
+def _clock_ns(data):
+    """Time of a serialized rosgraph_msgs/Clock: builtin_interfaces/Time (int32 sec, uint32
+    nanosec) right after the 4-byte CDR encapsulation header (byte 1: 1 little, 0 big endian)."""
+    order = '<' if data[1] == 1 else '>'
+    sec = int.from_bytes(data[4:8], 'little' if order == '<' else 'big', signed=True)
+    nanosec = int.from_bytes(data[8:12], 'little' if order == '<' else 'big')
+    return sec * 1_000_000_000 + nanosec
+
+
+class RecorderNode(Node):
+    """Raw-subscribing bag recorder (see module docstring)."""
+
+    def __init__(self):
+        super().__init__('recorder')
+        self._declare()
+        p = {name: self.get_parameter(name).value for name in (
+            'output', 'storage', 'topics', 'scope', 'include_topics', 'exclude_topics',
+            'queue_depth', 'split_size', 'split_duration', 'flush_period', 'discovery_period')}
+        self._check(p)
+        self.params = p
+        self.use_sim_time = bool(self.get_parameter('use_sim_time').value)
+        self.sim_now_ns = 0
+        self._subscriptions = {}    # topic -> subscription
+        self._handles = {}          # topic -> bag handle
+        self._warned = set()
+        self.received = 0
+        self.bag = BagWriter(p['output'], storage=p['storage'], split_size=p['split_size'],
+                             split_duration=int(round(p['split_duration'] * 1e9)))
+        self.bag.open()   # raises BagError (nothing created) when the output is unusable
+        try:
+            if self.use_sim_time:
+                # First subscription of the node: handled before the others in every wake-up.
+                self._subscribe(CLOCK_TOPIC, 'rosgraph_msgs/msg/Clock', clock=True)
+            self.create_timer(p['discovery_period'], self.discover)
+            self.create_timer(p['flush_period'], self.bag.flush)
+            self.discover()
+        except BaseException:
+            self.bag.abort()   # a recorder that failed at start leaves nothing behind
+            raise
+        self.get_logger().info(
+            f'recording to {p["output"]} ({p["storage"]}); topics: '
+            f'{", ".join(p["topics"]) if p["topics"] else "all of scope " + p["scope"]}')
+
+    # -- parameters ---------------------------------------------------------------------------
+    def _declare(self):
+        def declare(name, value, description, ptype):
+            self.declare_parameter(name, value, ParameterDescriptor(
+                description=description, type=ptype, read_only=True))
+        S, SA = ParameterType.PARAMETER_STRING, ParameterType.PARAMETER_STRING_ARRAY
+        I, D = ParameterType.PARAMETER_INTEGER, ParameterType.PARAMETER_DOUBLE
+        declare('output', '', 'bag directory to create (must not exist)', S)
+        declare('storage', 'mcap', 'storage plugin: mcap | sqlite3', S)
+        declare('topics', [], 'topics to record (relative names resolve in the node namespace);'
+                              ' empty: discover every topic of scope', SA)
+        declare('scope', 'namespace', 'with topics empty: namespace (topics under the node '
+                                      'namespace) | all (every topic of the graph)', S)
+        declare('include_topics', ['/clock', '/diagnostics'],
+                'recorded in addition, when they exist', SA)
+        declare('exclude_topics', ['/rosout', '/parameter_events'], 'never recorded', SA)
+        declare('queue_depth', 1000, 'subscription history depth (keep last), >= 1', I)
+        declare('split_size', 0, 'start a new part after this many bytes of messages; 0 = off',
+                I)
+        declare('split_duration', 0.0, 'start a new part after this many seconds; 0 = off', D)
+        declare('flush_period', 0.5, 'flush to disk every this many seconds (wall), > 0', D)
+        declare('discovery_period', 0.5, 're-check the graph for new topics every this many '
+                                         'seconds (wall), > 0', D)
+
+    def _check(self, p):
+        if not p['output']:
+            raise ParameterError('parameter output: required (the bag directory to create)')
+        if p['storage'] not in STORAGES:
+            raise ParameterError(f'parameter storage: {p["storage"]!r} is not one of '
+                                 f'{sorted(STORAGES)}')
+        if p['scope'] not in ('namespace', 'all'):
+            raise ParameterError(f'parameter scope: {p["scope"]!r} is not namespace or all')
+        if p['queue_depth'] < 1:
+            raise ParameterError(f'parameter queue_depth: must be >= 1, got {p["queue_depth"]}')
+        if p['split_size'] < 0 or not p['split_duration'] >= 0:
+            raise ParameterError('parameters split_size / split_duration: must be >= 0')
+        for name in ('flush_period', 'discovery_period'):
+            if not p[name] > 0:
+                raise ParameterError(f'parameter {name}: must be > 0, got {p[name]}')
+        p['topics'] = [self.resolve_topic_name(t) for t in p['topics'] if t]
+        p['include_topics'] = [self.resolve_topic_name(t) for t in p['include_topics'] if t]
+        p['exclude_topics'] = {self.resolve_topic_name(t) for t in p['exclude_topics'] if t}
+
+    # -- discovery ----------------------------------------------------------------------------
+    def wanted(self, topic):
+        p = self.params
+        if topic in p['exclude_topics']:
+            return False
+        if topic in p['topics'] or topic in p['include_topics']:
+            return True
+        if p['topics']:
+            return False
+        if p['scope'] == 'all':
+            return True
+        namespace = self.get_namespace().rstrip('/')
+        return topic.startswith(namespace + '/')
+
+    def discover(self):
+        """Subscribe to every wanted topic that has publishers and is not recorded yet."""
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self._handles or not self.wanted(topic):
+                continue
+            if len(types) != 1:
+                self._warn_once(topic, f'topic {topic} has several types {types}; not recorded')
+                continue
+            try:
+                self._subscribe(topic, types[0])
+            except UnknownTypeError as exc:
+                self._warn_once(topic, f'{exc}; not recorded')
+
+    def _warn_once(self, key, text):
+        if key not in self._warned:
+            self._warned.add(key)
+            self.get_logger().warning(text)
+
+    def _subscribe(self, topic, msgtype, clock=False):
+        cls = message_class(msgtype, topic)
+        publishers = self.get_publishers_info_by_topic(topic)
+        offered = [info.qos_profile for info in publishers]
+        depth = self.params['queue_depth']
+        reliable = not clock and all(q.reliability == ReliabilityPolicy.RELIABLE
+                                     for q in offered)
+        latched = bool(offered) and all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                                        for q in offered)
+        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                         reliability=(ReliabilityPolicy.RELIABLE if reliable
+                                      else ReliabilityPolicy.BEST_EFFORT),
+                         durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched
+                                     else DurabilityPolicy.VOLATILE))
+        type_hash = str(publishers[0].topic_type_hash) if publishers else None
+        handle = None
+        if clock:
+            # Recorded only when wanted; the subscription exists for the time stamps anyway.
+            if self.wanted(topic):
+                handle = self.bag.add_topic(topic, msgtype, [bag_qos(q) for q in offered],
+                                            type_hash)
+        else:
+            handle = self.bag.add_topic(topic, msgtype, [bag_qos(q) for q in offered], type_hash)
+
+        def on_message(data, handle=handle):
+            now = self.sim_now_ns if self.use_sim_time else self.get_clock().now().nanoseconds
+            self.received += 1
+            self.bag.write(handle, now, data)
+
+        def on_clock(data, handle=handle):
+            self.sim_now_ns = _clock_ns(data)
+            if handle is not None:
+                self.received += 1
+                self.bag.write(handle, self.sim_now_ns, data)
+
+        self._subscriptions[topic] = self.create_subscription(
+            cls, topic, on_clock if clock else on_message, qos, raw=True)
+        if handle is not None or clock:
+            self._handles[topic] = handle
+        self.get_logger().info(f'recording {topic} ({msgtype}, '
+                               f'{"reliable" if reliable else "best effort"}, depth {depth})')
+
+
+def main(args=None):
+    # Our own SIGINT/SIGTERM handling: stop spinning, drain what DDS already delivered, close
+    # the bag; rclpy's default handler would shut the context down before we can drain.
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = []
+    signal.signal(signal.SIGINT, lambda *_: stop.append(True))
+    signal.signal(signal.SIGTERM, lambda *_: stop.append(True))
+    node = None
+    try:
+        try:
+            node = RecorderNode()
+        except (ParameterError, BagError, ParameterException) as exc:
+            print(f'recorder: error: {exc}', file=sys.stderr)
+            return EXIT_BAD_INPUT
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        try:
+            while not stop and rclpy.ok():
+                executor.spin_once(timeout_sec=0.1)
+        except BaseException:
+            node.bag.close()   # keep what was recorded as a complete bag, then report
+            raise
+        # Drain: keep taking messages until none came for 0.2 s (at most 3 s).
+        deadline = time.monotonic() + 3.0
+        quiet_since, last = time.monotonic(), node.received
+        while time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.02)
+            if node.received != last:
+                quiet_since, last = time.monotonic(), node.received
+            elif time.monotonic() - quiet_since > 0.2:
+                break
+        node.bag.close()
+        node.get_logger().info(f'bag {node.params["output"]} closed: '
+                               f'{node.bag.message_count} messages')
+        return 0
+    finally:
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+
+
+if __name__ == '__main__':
+    sys.exit(main())
