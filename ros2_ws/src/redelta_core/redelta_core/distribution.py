@@ -178,6 +178,9 @@ class TorqueDistributor:
         self._lsq.setup(p_lsq, np.zeros(n + 3), a_lsq, -np.ones(n + 3), np.ones(n + 3),
                         **_OSQP_SETTINGS)
 
+        #: Use the exact closed form when no bound is active (True); False sends every qp
+        #: solve through OSQP (for tests and benchmarks of the solver itself).
+        self.fast_path = True
         self._active = np.ones(n, dtype=bool)
         self.method = None
         self.set_method(method)
@@ -362,7 +365,8 @@ class TorqueDistributor:
         if self._rate is not None and self._tau_prev is not None:
             lo = np.maximum(self._hard_lo, self._tau_prev - self._rate)
             hi = np.minimum(self._hard_hi, self._tau_prev + self._rate)
-            clipped = np.clip(tau, lo, hi)
+            # A disabled actuator is off: 0 at once, whatever the rate limit.
+            clipped = np.where(self._active, np.clip(tau, lo, hi), 0.0)
             if np.any(clipped != tau):
                 tau = clipped
                 if status is DistributionStatus.OK:
@@ -374,7 +378,8 @@ class TorqueDistributor:
         lb, ub, clash = self._bounds()
         tau = self._closed_form(J, wrench, self._d_qp)
         rank_ok = tau is not None
-        if rank_ok and clash is None and np.all(tau >= lb) and np.all(tau <= ub):
+        if (rank_ok and clash is None and self.fast_path and np.all(tau >= lb)
+                and np.all(tau <= ub)):
             return tau, DistributionStatus.OK, '', 'closed_form'
         messages = []
         if clash is not None:
