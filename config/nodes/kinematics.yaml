@@ -1,0 +1,6 @@
+# kinematics node: IK, Jacobian and inverse dynamics of the controller's model.
+/**:
+  ros__parameters:
+    robot: config/robots/4n-3.yaml
+    payload_mass: 0.0         # kg the controller assumes
+    use_sim_time: true

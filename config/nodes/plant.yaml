@@ -1,0 +1,19 @@
+# plant node: the simulated robot.  It is the clock in lockstep (use_sim_time must be false).
+/**:
+  ros__parameters:
+    robot: config/robots/4n-3.yaml
+    payload_mass: 0.0         # kg unknown to the controller
+    rate: 1000.0
+    lockstep: true
+    initial_position: [-0.1525, 0.0, -0.775]
+    viscous_friction: 0.0
+    coulomb_friction: 0.0
+    torque_limit_scale: 1.0
+    position_noise: 0.0
+    velocity_noise: 0.0
+    noise_seed: 0
+    scheduled_failure_actuator: -1
+    scheduled_failure_time: 0.0
+    command_timeout: 0.02
+    safe_stop_damping: 40.0
+    resend_period: 0.2

@@ -1,0 +1,1 @@
+"""redelta_bringup: launch files, parameter files and the demo runner."""

@@ -1,0 +1,297 @@
+"""Run the redelta node chain as separate processes and record it from a monitor node.
+
+:class:`ChainRun` starts the installed executables (lib/redelta_nodes/<exe>, what ``ros2 run``
+starts) with the parameter files of config/nodes plus overrides, subscribes to the topics
+from this process, waits (with a deadline) until the plant has simulated the requested
+steps, and stops every process (SIGINT, then SIGKILL) whatever happens.  Used by the demo,
+the integration tests and the chain benchmark.
+"""
+
+import os
+import signal
+import subprocess
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+NS = 1_000_000_000
+NODES = ('plant', 'distributor', 'kinematics', 'trajectory')
+
+
+def isolate_ros_environment(env=None):
+    """Default to a private ROS_DOMAIN_ID and localhost-only discovery unless already set."""
+    env = os.environ if env is None else env
+    env.setdefault('ROS_DOMAIN_ID', str(100 + os.getpid() % 100))
+    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    return env
+
+
+def find_executable(name, package='redelta_nodes'):
+    """lib/<package>/<name> in the first prefix of AMENT_PREFIX_PATH that has it (ros2 run's
+    rule), else in the repository's ros2_ws/install."""
+    prefixes = [p for p in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p]
+    repo_install = Path(__file__).resolve().parents[4] / 'ros2_ws' / 'install' / package
+    for prefix in prefixes + [str(repo_install)]:
+        path = Path(prefix) / 'lib' / package / name
+        if path.is_file() and os.access(path, os.X_OK):
+            return path
+    raise FileNotFoundError(f'executable {package}/{name} not found under AMENT_PREFIX_PATH '
+                            f'or {repo_install}: run `make setup` first')
+
+
+def find_config_dir():
+    """The repository's config/ when run from a checkout, else share/redelta_bringup/config."""
+    candidates = [Path.cwd() / 'config', Path(__file__).resolve().parents[4] / 'config']
+    for prefix in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep):
+        if prefix:
+            candidates.append(Path(prefix) / 'share' / 'redelta_bringup' / 'config')
+    for c in candidates:
+        if (c / 'nodes' / 'plant.yaml').is_file():
+            return c
+    raise FileNotFoundError('config/nodes/plant.yaml not found (run from the repository or '
+                            'source an install of redelta_bringup)')
+
+
+def _value(v):
+    if isinstance(v, bool):
+        return 'true' if v else 'false'
+    if isinstance(v, (list, tuple, np.ndarray)):
+        return '[' + ','.join(_value(x) for x in v) + ']'
+    return repr(float(v)) if isinstance(v, float) else str(v)
+
+
+@dataclass
+class NodeSpec:
+    """One process: executable name, its parameter file and -p overrides."""
+
+    executable: str
+    params_file: Path
+    overrides: dict = field(default_factory=dict)
+    package: str = 'redelta_nodes'
+    label: str = ''
+
+    def command(self):
+        cmd = [str(find_executable(self.executable, self.package)), '--ros-args',
+               '--params-file', str(self.params_file)]
+        for key, value in self.overrides.items():
+            cmd += ['-p', f'{key}:={_value(value)}']
+        return cmd
+
+
+class Process:
+    def __init__(self, spec, log_dir, env):
+        self.spec = spec
+        self.label = spec.label or spec.executable
+        self.log_path = Path(log_dir) / f'{self.label}.log'
+        self._log = open(self.log_path, 'w')
+        self.popen = subprocess.Popen(spec.command(), stdout=self._log,
+                                      stderr=subprocess.STDOUT, env=env,
+                                      start_new_session=True)
+
+    def alive(self):
+        return self.popen.poll() is None
+
+    def stop(self, timeout=5.0):
+        if self.popen.poll() is None:
+            self.popen.send_signal(signal.SIGINT)
+            try:
+                self.popen.wait(timeout)
+            except subprocess.TimeoutExpired:
+                os.killpg(self.popen.pid, signal.SIGKILL)
+                self.popen.wait(5.0)
+        self._log.close()
+        return self.popen.returncode
+
+    def output(self):
+        return self.log_path.read_text() if self.log_path.exists() else ''
+
+
+def chain_specs(config, robot, task, cycles=None, method='qp', weighting='energy',
+                payload=0.0, plant_robot=None, fail_actuator=-1, fail_time=0.0,
+                lockstep=True, rate=1000.0, start=None, extra=None):
+    """The four node specs.  ``extra``: {node: {param: value}} more overrides."""
+    config = Path(config)
+    sim = {'use_sim_time': lockstep}
+    specs = {
+        'plant': {'robot': plant_robot or robot, 'payload_mass': payload, 'rate': rate,
+                  'lockstep': lockstep, 'scheduled_failure_actuator': fail_actuator,
+                  'scheduled_failure_time': fail_time},
+        'distributor': {'robot': robot, 'method': method, 'weighting': weighting,
+                        'lockstep': lockstep, **sim},
+        'kinematics': {'robot': robot, **sim},
+        'trajectory': {'robot': robot, 'task': task, 'rate': rate, 'lockstep': lockstep,
+                       **sim},
+    }
+    if cycles:
+        specs['trajectory']['cycles'] = int(cycles)
+    if start is not None:
+        specs['plant']['initial_position'] = [float(x) for x in start]
+    for node, more in (extra or {}).items():
+        specs[node].update(more)
+    return [NodeSpec(name, config / 'nodes' / f'{name}.yaml', specs[name]) for name in NODES]
+
+
+class ChainRun:
+    """Start ``specs`` as processes, record the topics, stop everything on exit.
+
+    ``steps``: record until the plant's platform_pose of step ``steps - 1`` arrived (lockstep)
+    or for ``steps`` periods of wall time (real time).
+    """
+
+    def __init__(self, specs, n_joints, steps, log_dir, rate=1000.0, lockstep=True,
+                 env=None, on_node=None):
+        self.specs = specs
+        self.n = n_joints
+        self.steps = int(steps)
+        self.log_dir = Path(log_dir)
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        self.dt_ns = int(round(NS / rate))
+        self.lockstep = lockstep
+        self.env = dict(isolate_ros_environment(dict(os.environ) if env is None else env))
+        self.env.setdefault('PYTHONUNBUFFERED', '1')
+        self.processes = []
+        self.on_node = on_node
+        size = self.steps + 1
+        self.pose = np.full((size, 3), np.nan)
+        self.reference = np.full((size, 3), np.nan)
+        self.command = np.full((size, self.n), np.nan)
+        self.applied = np.full((size, self.n), np.nan)
+        self.measured_q = np.full((size, self.n), np.nan)
+        self.diagnostics = {}
+        self.diagnostic_log = []
+        self.wall = {}
+
+    # ------------------------------------------------------------------ monitor
+    def _index(self, stamp):
+        k = (stamp.sec * NS + stamp.nanosec) // self.dt_ns
+        return k if 0 <= k <= self.steps else None
+
+    def _make_monitor(self):
+        from diagnostic_msgs.msg import DiagnosticArray
+        from geometry_msgs.msg import PoseStamped
+        from rclpy.node import Node
+        from sensor_msgs.msg import JointState
+        from trajectory_msgs.msg import MultiDOFJointTrajectory
+        from redelta_nodes import qos
+        node = Node('demo_monitor', namespace='delta')
+        self.last_pose_step = -1
+
+        def on_pose(msg):
+            k = self._index(msg.header.stamp)
+            if k is not None:
+                p = msg.pose.position
+                self.pose[k] = (p.x, p.y, p.z)
+                self.last_pose_step = max(self.last_pose_step, k)
+
+        def on_reference(msg):
+            k = self._index(msg.header.stamp)
+            if k is not None and msg.points and msg.points[0].transforms:
+                t = msg.points[0].transforms[0].translation
+                self.reference[k] = (t.x, t.y, t.z)
+
+        def on_command(msg):
+            k = self._index(msg.header.stamp)
+            if k is not None and len(msg.effort) == self.n:
+                self.command[k] = msg.effort
+
+        def on_state(msg):
+            k = self._index(msg.header.stamp)
+            if k is not None and k > 0 and len(msg.effort) == self.n:
+                self.applied[k - 1] = msg.effort     # effort applied during step k-1 -> k
+                self.measured_q[k] = msg.position
+
+        def on_diag(msg):
+            for status in msg.status:
+                entry = {'level': int.from_bytes(status.level, 'little')
+                         if isinstance(status.level, bytes) else int(status.level),
+                         'message': status.message,
+                         'values': {kv.key: kv.value for kv in status.values},
+                         'wall': time.monotonic()}
+                self.diagnostics[status.name] = entry
+                if status.level not in (0, b'\x00') or 'fail' in status.message:
+                    self.diagnostic_log.append((status.name, entry['message']))
+
+        node.create_subscription(PoseStamped, 'platform_pose', on_pose, qos.EVENTS)
+        node.create_subscription(MultiDOFJointTrajectory, 'reference', on_reference, qos.STREAM)
+        node.create_subscription(JointState, 'joint_command', on_command, qos.CONTROL)
+        node.create_subscription(JointState, 'joint_states', on_state, qos.CONTROL)
+        node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, qos.EVENTS)
+        return node
+
+    # ------------------------------------------------------------------ run
+    def start(self):
+        for spec in self.specs:
+            self.processes.append(Process(spec, self.log_dir, self.env))
+        return self
+
+    def stop(self):
+        codes = {}
+        for proc in reversed(self.processes):
+            codes[proc.label] = proc.stop()
+        self.processes = []
+        return codes
+
+    def check_alive(self):
+        for proc in self.processes:
+            if not proc.alive():
+                raise RuntimeError(f'{proc.label} exited with {proc.popen.returncode}:\n'
+                                   f'{proc.output()[-3000:]}')
+
+    def run(self, timeout=120.0, settle_diagnostics=True):
+        """Start, record until done (or ``timeout`` s wall), stop.  Returns self."""
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        os.environ.update({k: self.env[k] for k in ('ROS_DOMAIN_ID',
+                                                    'ROS_AUTOMATIC_DISCOVERY_RANGE')})
+        own_context = not rclpy.ok()
+        if own_context:
+            rclpy.init()
+        node = self._make_monitor()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        try:
+            self.start()
+            deadline = time.monotonic() + timeout
+            self.wall['start'] = time.monotonic()
+            first_seen = None
+            while self.last_pose_step < self.steps:
+                executor.spin_once(timeout_sec=0.05)
+                if first_seen is None and self.last_pose_step >= 0:
+                    first_seen = time.monotonic()
+                if self.on_node is not None:
+                    self.on_node(self, node)
+                if not self.lockstep and first_seen is not None and \
+                        time.monotonic() - first_seen > self.steps * self.dt_ns / NS:
+                    break
+                self.check_alive()
+                if time.monotonic() > deadline:
+                    raise TimeoutError(f'chain reached step {self.last_pose_step} of '
+                                       f'{self.steps} within {timeout} s; logs in '
+                                       f'{self.log_dir}')
+            self.wall['first_step'] = first_seen
+            self.wall['last_step'] = time.monotonic()
+            if settle_diagnostics:
+                # one more round of the periodic diagnostics (every 0.5 s) after the end
+                until = time.monotonic() + 1.2
+                while time.monotonic() < until:
+                    executor.spin_once(timeout_sec=0.05)
+        finally:
+            self.exit_codes = self.stop()
+            executor.remove_node(node)
+            node.destroy_node()
+            if own_context:
+                rclpy.try_shutdown()
+        return self
+
+    def logs(self):
+        return {p.stem: p.read_text() for p in self.log_dir.glob('*.log')}
+
+    @property
+    def wall_duration(self):
+        return self.wall['last_step'] - self.wall['first_step']
+
+
+__all__ = ['ChainRun', 'NodeSpec', 'chain_specs', 'find_config_dir', 'find_executable',
+           'isolate_ros_environment']

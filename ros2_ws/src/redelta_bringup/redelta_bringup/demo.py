@@ -1,0 +1,255 @@
+"""The redelta demo: the four nodes as separate processes, several pick-and-place cycles in
+lockstep at 1 kHz, then a report, plots and a record of the run.
+
+    python -m redelta_bringup.demo --output output/demo [--robot config/robots/4n-3.yaml]
+        [--task config/tasks/pick_and_place.yaml] [--method qp|pinv]
+        [--weighting energy|capacity] [--payload KG] [--fail-actuator I --fail-time S]
+        [--cycles N]
+
+Writes to the output folder: report.json (and the printed summary), path.png,
+tracking_error.png, torques.png, timeseries.npz and timeseries.csv, and logs/<node>.log.
+Unless set, ROS_DOMAIN_ID is private and discovery stays on localhost.
+"""
+
+import argparse
+import json
+import signal
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .chain import ChainRun, chain_specs, find_config_dir, isolate_ros_environment
+
+SETTLE = 0.1    # s simulated after the last cycle
+
+
+def parse_args(argv):
+    parser = argparse.ArgumentParser(prog='demo', description=__doc__.splitlines()[0])
+    parser.add_argument('--robot', default=None, help='robot YAML (default config/robots/'
+                        '4n-3.yaml)')
+    parser.add_argument('--task', default=None, help='task YAML (default config/tasks/'
+                        'pick_and_place.yaml)')
+    parser.add_argument('--method', default='qp', choices=('qp', 'pinv'))
+    parser.add_argument('--weighting', default='energy', choices=('energy', 'capacity'))
+    parser.add_argument('--payload', type=float, default=0.0,
+                        help='payload kg on the PLANT only (unknown to the controller)')
+    parser.add_argument('--fail-actuator', type=int, default=-1,
+                        help='actuator index (0-based) that fails at --fail-time')
+    parser.add_argument('--fail-time', type=float, default=0.0, help='failure time, s')
+    parser.add_argument('--cycles', type=int, default=3, help='task cycles')
+    parser.add_argument('--output', default='output/demo', help='output folder')
+    parser.add_argument('--timeout', type=float, default=120.0, help='wall-time limit, s')
+    return parser.parse_args(argv)
+
+
+def node_specs(args, config, robot_path, task_path, start):
+    """The processes of the demo.  The bag recorder of the bag engineer goes here as one more
+    NodeSpec (e.g. NodeSpec('recorder', config / 'nodes' / 'recorder.yaml',
+    {'output': str(out / 'bag'), 'use_sim_time': True})."""
+    return chain_specs(config, str(robot_path), str(task_path), args.cycles, args.method,
+                       args.weighting, args.payload, fail_actuator=args.fail_actuator,
+                       fail_time=args.fail_time, start=start)
+
+
+def analyse(run, robot, plan, dt, fail_time=None):
+    """Figures of the run (dict, JSON-ready) from the recorded arrays."""
+    steps = run.steps
+    t = np.arange(steps + 1) * dt
+    error = np.linalg.norm(run.pose - run.reference, axis=1)
+    valid = np.isfinite(error)
+    cmd = run.command[:steps]
+    have_cmd = np.all(np.isfinite(cmd), axis=1)
+    loss = np.where(have_cmd, robot.copper_loss(np.nan_to_num(cmd)), 0.0)
+    ends = [0.0] + list(plan.cycle_ends)
+    cycles = []
+    for i in range(len(ends) - 1):
+        sel = (t[:steps] >= ends[i]) & (t[:steps] < ends[i + 1])
+        sel_e = (t >= ends[i]) & (t < ends[i + 1]) & valid
+        cycles.append({'cycle': i, 'start_s': ends[i], 'time_s': ends[i + 1] - ends[i],
+                       'copper_energy_j': float(np.sum(loss[sel]) * dt),
+                       'max_error_mm': float(np.max(error[sel_e]) * 1e3) if sel_e.any()
+                       else None,
+                       'rms_error_mm': float(np.sqrt(np.mean(error[sel_e] ** 2)) * 1e3)
+                       if sel_e.any() else None})
+    peak_cmd = np.nanmax(np.abs(cmd), axis=0)
+    peak_applied = np.nanmax(np.abs(run.applied[:steps]), axis=0)
+    diag = {name.split('/')[-1]: d['values'] for name, d in run.diagnostics.items()}
+    dist, plant = diag.get('distributor', {}), diag.get('plant', {})
+
+    def num(d, key):
+        try:
+            return float(d[key])
+        except (KeyError, ValueError):
+            return None
+
+    report = {
+        'robot': robot.name, 'steps': steps, 'dt_s': dt, 'simulated_s': steps * dt,
+        'samples_recorded': int(valid.sum()),
+        'cycle_time_s': float(np.mean([c['time_s'] for c in cycles])) if cycles else None,
+        'cycles': cycles,
+        'tracking_error_rms_mm': float(np.sqrt(np.mean(error[valid] ** 2)) * 1e3),
+        'tracking_error_max_mm': float(np.max(error[valid]) * 1e3),
+        'torque_peak_commanded_nm': peak_cmd.tolist(),
+        'torque_peak_applied_nm': peak_applied.tolist(),
+        'torque_limit_nm': robot.torque_max.tolist(),
+        'torque_peak_ratio': (peak_cmd / robot.torque_max).tolist(),
+        'torque_within_limits': bool(np.all(np.abs(cmd[have_cmd]) <= robot.torque_max
+                                            + 1e-9)),
+        'copper_energy_per_cycle_j': [c['copper_energy_j'] for c in cycles],
+        'qp_solve_time_p50_us': num(dist, 'solve_time_p50_us'),
+        'qp_solve_time_p99_us': num(dist, 'solve_time_p99_us'),
+        'qp_saturated_steps': num(dist, 'saturated_steps'),
+        'qp_infeasible_steps': num(dist, 'infeasible_steps'),
+        'disabled_actuators': dist.get('disabled_actuators'),
+        'detected_failures': dist.get('detected_failures'),
+        'failure_event': dist.get('last_event'),
+        'missed_deadlines': num(plant, 'missed_deadlines'),
+        'plant_step_wall_p50_us': num(plant, 'step_wall_p50_us'),
+        'plant_step_wall_p99_us': num(plant, 'step_wall_p99_us'),
+        'real_time_factor': steps * dt / run.wall_duration,
+        'real_time_factor_plant': num(plant, 'real_time_factor'),
+        'wall_time_s': run.wall_duration,
+        'diagnostic_events': run.diagnostic_log[-20:],
+    }
+    if fail_time is not None:
+        after = valid & (t >= fail_time + 0.1)
+        before = valid & (t < fail_time)
+        report['tracking_error_max_mm_before_failure'] = \
+            float(np.max(error[before]) * 1e3) if before.any() else None
+        report['tracking_error_max_mm_after_transient'] = \
+            float(np.max(error[after]) * 1e3) if after.any() else None
+        report['tracking_error_max_mm_transient'] = float(np.max(error[valid & ~before
+                                                                       & ~after]) * 1e3)
+    return report, t, error
+
+
+def write_outputs(out, run, robot, report, t, error):
+    out.mkdir(parents=True, exist_ok=True)
+    (out / 'report.json').write_text(json.dumps(report, indent=2))
+    n = robot.n
+    np.savez_compressed(out / 'timeseries.npz', time=t, pose=run.pose, reference=run.reference,
+                        command=run.command, applied=run.applied, tracking_error=error,
+                        joint_names=np.array(robot.joint_names))
+    header = (['t'] + [f'{a}_{c}' for a in ('pose', 'ref') for c in 'xyz']
+              + [f'cmd_{j}' for j in robot.joint_names]
+              + [f'applied_{j}' for j in robot.joint_names] + ['error'])
+    table = np.column_stack([t, run.pose, run.reference, run.command, run.applied, error])
+    np.savetxt(out / 'timeseries.csv', table, delimiter=',', header=','.join(header),
+               comments='', fmt='%.9g')
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.plot(run.reference[:, 0] * 1e3, run.reference[:, 2] * 1e3, 'k--', lw=1,
+            label='reference')
+    ax.plot(run.pose[:, 0] * 1e3, run.pose[:, 2] * 1e3, lw=1.2, label='platform (plant)')
+    ax.set(xlabel='x [mm]', ylabel='z [mm]', title=f'{robot.name}: platform path (x-z)')
+    ax.legend()
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(out / 'path.png', dpi=120)
+    plt.close(fig)
+    fig, ax = plt.subplots(figsize=(8, 3.5))
+    ax.plot(t, error * 1e3, lw=0.8)
+    ax.set(xlabel='t [s]', ylabel='|p - p_ref| [mm]', title='Cartesian tracking error')
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(out / 'tracking_error.png', dpi=120)
+    plt.close(fig)
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    for i in range(n):
+        line, = ax.plot(t, run.command[:, i], lw=0.8, label=robot.joint_names[i])
+        ax.axhline(robot.torque_max[i], color=line.get_color(), ls=':', lw=0.8)
+        ax.axhline(robot.torque_min[i], color=line.get_color(), ls=':', lw=0.8)
+    peak = np.nanmax(np.abs(run.command))
+    ax.set_ylim(-1.3 * max(peak, 1.0), 1.3 * max(peak, 1.0))
+    ax.set(xlabel='t [s]', ylabel='torque [N m]',
+           title='commanded torques (dotted: limits, may be off scale)')
+    ax.legend(fontsize=7, ncol=n)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(out / 'torques.png', dpi=120)
+    plt.close(fig)
+
+
+def summary(report):
+    lines = [f"redelta demo: {report['robot']}, {len(report['cycles'])} cycles, "
+             f"{report['simulated_s']:.3f} s simulated in {report['wall_time_s']:.2f} s wall",
+             f"  cycle time             {report['cycle_time_s']:.4f} s",
+             f"  tracking error         RMS {report['tracking_error_rms_mm']:.4f} mm, max "
+             f"{report['tracking_error_max_mm']:.4f} mm"]
+    if 'tracking_error_max_mm_after_transient' in report:
+        after = report['tracking_error_max_mm_after_transient']
+        transient = report['tracking_error_max_mm_transient']
+        lines.append(f'  after failure          max {after} mm (transient max {transient:.3f} '
+                     f"mm); detected {report['detected_failures']}")
+    for i, (peak, lim) in enumerate(zip(report['torque_peak_commanded_nm'],
+                                        report['torque_limit_nm'])):
+        lines.append(f'  actuator {i}: peak torque {peak:8.3f} N m of {lim:6.1f} '
+                     f'({100 * peak / lim:5.1f} %)')
+    lines.append('  copper energy / cycle  ' + ', '.join(
+        f'{e:.3f}' for e in report['copper_energy_per_cycle_j']) + ' J')
+    lines.append(f"  QP solve time          p50 {report['qp_solve_time_p50_us']} us, p99 "
+                 f"{report['qp_solve_time_p99_us']} us")
+    lines.append(f"  missed deadlines       {report['missed_deadlines']} (plant step > 1 ms "
+                 f"wall; step p50 {report['plant_step_wall_p50_us']} us)")
+    lines.append(f"  real-time factor       {report['real_time_factor']:.3f}")
+    return '\n'.join(lines)
+
+
+def main(argv=None):
+    args = parse_args(sys.argv[1:] if argv is None else argv)
+    isolate_ros_environment()
+    from redelta_core import RobotConfigError, load_robot
+    from redelta_core.trajectory import TrajectoryError, load_task, plan_task
+    config = find_config_dir()
+    robot_path = Path(args.robot or config / 'robots' / '4n-3.yaml')
+    task_path = Path(args.task or config / 'tasks' / 'pick_and_place.yaml')
+    try:
+        robot = load_robot(robot_path)
+        task = load_task(task_path)
+        task.cycles = args.cycles
+        plan = plan_task(robot, task)
+    except (RobotConfigError, TrajectoryError) as exc:
+        print(f'demo: {exc}', file=sys.stderr)
+        return 2
+    if args.cycles < 1:
+        print('demo: --cycles must be >= 1', file=sys.stderr)
+        return 2
+    if args.fail_actuator >= robot.n:
+        print(f'demo: --fail-actuator {args.fail_actuator} outside 0..{robot.n - 1}',
+              file=sys.stderr)
+        return 2
+    dt = 1e-3
+    steps = int(np.ceil((plan.duration + SETTLE) / dt))
+    out = Path(args.output)
+    specs = node_specs(args, config, robot_path.resolve(), task_path.resolve(), plan.start)
+    # SIGTERM behaves like Ctrl-C: the finally clause in ChainRun.run stops every process
+    signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
+    run = ChainRun(specs, robot.n, steps, out / 'logs')
+    print(f'demo: {robot.name}, task {task.name} x {args.cycles}, {steps} steps of 1 ms in '
+          f'lockstep; ROS_DOMAIN_ID={run.env["ROS_DOMAIN_ID"]}', flush=True)
+    started = time.monotonic()
+    try:
+        run.run(timeout=args.timeout)
+    except KeyboardInterrupt:
+        print('demo: interrupted, every node stopped', file=sys.stderr)
+        return 130
+    except (RuntimeError, TimeoutError) as exc:
+        print(f'demo: {exc}', file=sys.stderr)
+        return 1
+    fail_time = args.fail_time if args.fail_actuator >= 0 else None
+    report, t, error = analyse(run, robot, plan, dt, fail_time)
+    report['total_wall_time_s'] = time.monotonic() - started
+    report['options'] = vars(args)
+    write_outputs(out, run, robot, report, t, error)
+    print(summary(report))
+    print(f'demo: wrote {out}/report.json, path.png, tracking_error.png, torques.png, '
+          'timeseries.npz/.csv, logs/')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,132 @@
+"""Task-space feedback and failed-actuator detection (pure numpy, no rclpy).
+
+The controller never fights itself in joint space: it estimates the platform state from the
+measured joints, computes ONE task wrench and leaves its split over the actuators to the
+torque distributor.
+
+    p = FK(q)                      (least squares over all n arms)
+    v = argmin |J(p) v - qdot|     (normal equations of qdot = J v)
+    W = W_ff + M(p) (Kp (p_ref - p) + Kd (v_ref - v))      (N, base frame)
+
+With an exact model and W_ff = M a_ref + h, the error obeys e'' + Kd e' + Kp e = 0 (gains in
+1/s^2 and 1/s, the same for every direction because they are scaled by the mass matrix).
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass
+class PlatformState:
+    """Estimated platform position (3,) m, velocity (3,) m/s, Jacobian (n, 3) at it."""
+
+    position: np.ndarray
+    velocity: np.ndarray
+    jacobian: np.ndarray
+
+
+def estimate_state(robot, q, qdot):
+    """Platform state from measured joint angles q (n,) rad and rates qdot (n,) rad/s."""
+    p = robot.forward_kinematics(q)
+    jac = robot.jacobian(p)
+    v = np.linalg.solve(jac.T @ jac, jac.T @ qdot)
+    return PlatformState(p, v, jac)
+
+
+class StateEstimator:
+    """:func:`estimate_state` warm-started from the previous estimate (a control loop).
+
+    FK by Gauss-Newton on sum_i (|p + d_i - B_i(q_i)| - l2_i)^2 from the last position: the
+    platform moves little between samples, so 1-3 quadratically converging iterations reach
+    machine precision (checked: |step| < ``tolerance`` m, else the full
+    ``robot.forward_kinematics`` takes over).
+    """
+
+    def __init__(self, robot, tolerance=1e-12, max_iterations=4):
+        self.robot = robot
+        self.tolerance = tolerance
+        self.max_iterations = max_iterations
+        self.attachment = np.stack([robot.platform_radius * np.cos(robot.angles),
+                                    robot.platform_radius * np.sin(robot.angles),
+                                    np.zeros(robot.n)], axis=1)
+        self.position = None
+
+    def forward_kinematics(self, q):
+        """Platform position (3,) m for joint angles q (n,) rad."""
+        centres = self.robot.elbow_positions(q) - self.attachment
+        p = self.position
+        if p is not None:
+            radii = self.robot.forearm_length
+            for _ in range(self.max_iterations):
+                diff = p - centres
+                dist = np.sqrt(np.einsum('ij,ij->i', diff, diff))
+                unit = diff / dist[:, None]
+                step = np.linalg.solve(unit.T @ unit, unit.T @ (dist - radii))
+                p = p - step
+                if step @ step < self.tolerance ** 2:
+                    self.position = p
+                    return p
+        p = self.robot.forward_kinematics(q)
+        self.position = p
+        return p
+
+    def estimate(self, q, qdot):
+        """:class:`PlatformState` from q (n,) rad and qdot (n,) rad/s."""
+        p = self.forward_kinematics(q)
+        jac = self.robot.jacobian(p)
+        v = np.linalg.solve(jac.T @ jac, jac.T @ qdot)
+        return PlatformState(p, v, jac)
+
+
+class TaskSpaceController:
+    """W = W_ff + M(p) (Kp e + Kd e_dot), e = p_ref - p.  kp 1/s^2, kd 1/s (scalars or (3,))."""
+
+    def __init__(self, robot, kp, kd):
+        self.robot = robot
+        self.set_gains(kp, kd)
+
+    def set_gains(self, kp, kd):
+        self.kp = np.broadcast_to(np.asarray(kp, dtype=float), (3,)).copy()
+        self.kd = np.broadcast_to(np.asarray(kd, dtype=float), (3,)).copy()
+
+    def wrench(self, state, reference_position, reference_velocity, feedforward):
+        """Task wrench (3,) N for the estimated ``state`` and the reference."""
+        error = reference_position - state.position
+        rate_error = reference_velocity - state.velocity
+        accel = self.kp * error + self.kd * rate_error
+        return feedforward + self.robot.mass_matrix(state.position) @ accel
+
+
+class ActuatorFailureDetector:
+    """Flags an actuator whose applied torque stays far from the commanded one.
+
+    A sample is informative for actuator i when |tau_cmd,i| >= ``min_effort`` N m; it is a
+    mismatch when |tau_applied,i - tau_cmd,i| > ``tolerance`` |tau_cmd,i|.  Informative
+    mismatches count up, informative matches reset the count, uninformative samples leave it
+    unchanged (a command that crosses zero says nothing).  ``samples`` consecutive informative
+    mismatches flag the actuator; flags are latched until :meth:`reset`.
+    """
+
+    def __init__(self, n, samples=10, tolerance=0.5, min_effort=1.0):
+        if samples < 1 or not tolerance > 0.0 or not min_effort > 0.0:
+            raise ValueError('samples >= 1, tolerance > 0, min_effort > 0 expected')
+        self.samples, self.tolerance, self.min_effort = int(samples), tolerance, min_effort
+        self.count = np.zeros(n, dtype=int)
+        self.failed = np.zeros(n, dtype=bool)
+
+    def reset(self):
+        self.count[:] = 0
+        self.failed[:] = False
+
+    def update(self, commanded, applied):
+        """Feed one (commanded, applied) pair (n,) each; returns the indices newly flagged."""
+        commanded = np.asarray(commanded, dtype=float)
+        applied = np.asarray(applied, dtype=float)
+        magnitude = np.abs(commanded)
+        informative = magnitude >= self.min_effort
+        mismatch = np.abs(applied - commanded) > self.tolerance * magnitude
+        self.count = np.where(informative, np.where(mismatch, self.count + 1, 0), self.count)
+        new = (self.count >= self.samples) & ~self.failed
+        self.failed |= new
+        return np.flatnonzero(new)

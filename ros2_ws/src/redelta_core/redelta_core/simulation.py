@@ -1,0 +1,145 @@
+"""The simulated plant: exact rigid-body forward dynamics integrated with fixed-step RK4.
+
+State: platform position p (3,) m and velocity v (3,) m/s in the base frame (the platform only
+translates).  During a step of length dt the actuator torque is held constant (zero-order
+hold, what a digital drive does); joint friction depends on the state and is re-evaluated in
+every RK4 stage:
+
+    pddot = M(p)^-1 (J(p)^T (tau_applied + tau_friction(qdot)) + F_ext - h(p, v))
+    tau_friction = -b qdot - c tanh(qdot / w)        (viscous b, Coulomb c, smoothing w rad/s)
+
+tau_applied is the command after the plant's own limits (saturation at its torque_max,
+failed actuators give 0, non-finite entries give 0).  Sensors: q = IK(p), qdot = J v plus
+seeded Gaussian noise.  Pure numpy; never imports rclpy.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Friction:
+    """Joint friction per actuator (n,) or scalar: viscous N m s/rad, Coulomb N m, smoothing
+    width rad/s of the tanh that replaces sign(qdot)."""
+
+    viscous: np.ndarray = 0.0
+    coulomb: np.ndarray = 0.0
+    smoothing: float = 0.01
+
+    def torque(self, qdot):
+        """Friction torque (n,) N m opposing qdot (n,) rad/s."""
+        return -self.viscous * qdot - self.coulomb * np.tanh(qdot / self.smoothing)
+
+
+@dataclass
+class Measurement:
+    """What the plant's sensors report: q (n,) rad, qdot (n,) rad/s, effort (n,) N m (the
+    torque applied during the last step)."""
+
+    position: np.ndarray
+    velocity: np.ndarray
+    effort: np.ndarray
+
+
+class PlantSimulator:
+    """Fixed-step RK4 integration of the robot's forward dynamics under zero-order-hold torque.
+
+    robot: the plant's own Robot (it may differ from the controller's: payload, limits).
+    dt: step s.  friction: :class:`Friction`.  position_noise (rad), velocity_noise (rad/s):
+    standard deviations of seeded Gaussian sensor noise (``seed``).
+    """
+
+    def __init__(self, robot, dt, position, velocity=None, friction=None,
+                 position_noise=0.0, velocity_noise=0.0, seed=0):
+        if not (np.isfinite(dt) and dt > 0.0):
+            raise ValueError(f'dt: expected a finite step > 0 s, got {dt!r}')
+        self.robot = robot
+        self.dt = float(dt)
+        self.friction = friction or Friction()
+        self._frictionless = not (np.any(self.friction.viscous) or np.any(self.friction.coulomb))
+        self.position = np.array(position, dtype=float)
+        robot.inverse_kinematics(self.position)   # raises UnreachableError naming the arm
+        self.velocity = np.zeros(3) if velocity is None else np.array(velocity, dtype=float)
+        self.position_noise = float(position_noise)
+        self.velocity_noise = float(velocity_noise)
+        self._rng = np.random.default_rng(seed)
+        self.failed = np.zeros(robot.n, dtype=bool)
+        self.applied = np.zeros(robot.n)
+        self.steps = 0
+
+    @property
+    def time(self):
+        return self.steps * self.dt
+
+    def set_failed(self, indices):
+        """Actuators ``indices`` stop producing torque (others recover)."""
+        failed = np.zeros(self.robot.n, dtype=bool)
+        failed[list(indices)] = True
+        self.failed = failed
+
+    def limit(self, tau):
+        """Torque the actuators really apply for a command ``tau`` (n,): non-finite -> 0,
+        saturated at the plant's limits, failed actuators 0.  Returns (applied, saturated
+        mask)."""
+        tau = np.asarray(tau, dtype=float)
+        tau = np.where(np.isfinite(tau), tau, 0.0)
+        applied = np.clip(tau, self.robot.torque_min, self.robot.torque_max)
+        saturated = applied != tau
+        applied[self.failed] = 0.0
+        return applied, saturated
+
+    def acceleration(self, p, v, tau, external_force=None):
+        """pddot (3,) at (p, v) with applied torque tau plus friction."""
+        if self._frictionless:
+            return self.robot.forward_dynamics(p, v, tau, external_force)
+        qdot = self.robot.jacobian(p) @ v
+        return self.robot.forward_dynamics(p, v, tau + self.friction.torque(qdot),
+                                           external_force)
+
+    def step(self, tau, external_force=None):
+        """Advance one step dt with the command ``tau`` (n,) held constant; returns the applied
+        torque (n,)."""
+        applied, _ = self.limit(tau)
+        dt, p, v = self.dt, self.position, self.velocity
+        k1v = self.acceleration(p, v, applied, external_force)
+        k1p = v
+        k2p = v + 0.5 * dt * k1v
+        k2v = self.acceleration(p + 0.5 * dt * k1p, k2p, applied, external_force)
+        k3p = v + 0.5 * dt * k2v
+        k3v = self.acceleration(p + 0.5 * dt * k2p, k3p, applied, external_force)
+        k4p = v + dt * k3v
+        k4v = self.acceleration(p + dt * k3p, k4p, applied, external_force)
+        self.position = p + dt / 6.0 * (k1p + 2.0 * k2p + 2.0 * k3p + k4p)
+        self.velocity = v + dt / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
+        self.applied = applied
+        self.steps += 1
+        return applied
+
+    def measure(self):
+        """Sensor reading at the current state (:class:`Measurement`), noise included."""
+        state = self.robot.arm_state(self.position)
+        q = state.q[0]
+        qdot = state.jacobian[0] @ self.velocity
+        if self.position_noise > 0.0:
+            q = q + self._rng.normal(0.0, self.position_noise, q.shape)
+        if self.velocity_noise > 0.0:
+            qdot = qdot + self._rng.normal(0.0, self.velocity_noise, qdot.shape)
+        return Measurement(q, qdot, self.applied.copy())
+
+    def kinetic_energy(self):
+        """T = 1/2 v^T M(p) v, J."""
+        return 0.5 * self.velocity @ self.robot.mass_matrix(self.position) @ self.velocity
+
+
+def safe_stop_torque(robot, position, velocity, damping=40.0, failed=None):
+    """Torques (n,) that hold the platform: gravity compensation plus task-space damping,
+    W = G(p) - M(p) damping v, distributed by the minimum-norm solution of J^T tau = W over the
+    working actuators and clipped to the limits.  damping 1/s."""
+    p = np.asarray(position, dtype=float)
+    wrench = robot.gravity_wrench(p) - damping * (robot.mass_matrix(p) @ velocity)
+    jac_t = robot.jacobian(p).T.copy()
+    if failed is not None:
+        jac_t[:, np.asarray(failed, dtype=bool)] = 0.0
+    tau = np.linalg.pinv(jac_t) @ wrench
+    return np.clip(tau, robot.torque_min, robot.torque_max)

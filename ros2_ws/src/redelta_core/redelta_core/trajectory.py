@@ -1,0 +1,279 @@
+"""Jerk-limited, time-optimal Cartesian platform motion with ruckig (pure numpy, no rclpy).
+
+A motion is a chain of segments on the time axis, each either a ruckig state-to-state
+trajectory (per-axis limits on velocity, acceleration and jerk in the base frame, m/s, m/s^2,
+m/s^3) or a dwell (hold still).  The community ruckig cannot do intermediate waypoints, so a
+task of waypoints is a chain of rest-to-rest segments.  :meth:`MotionPlan.retarget` replaces
+the rest of a plan by one segment from the current state (p, v, a) to a new goal, so goals can
+arrive online without a discontinuity.  Every target is checked for reachability first.
+"""
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import yaml
+from ruckig import InputParameter, Result, Ruckig, Trajectory
+
+from .errors import RobotConfigError, UnreachableError
+
+
+class TrajectoryError(ValueError):
+    """A target or a limit that cannot be planned (non-finite, unreachable, ruckig error)."""
+
+
+@dataclass(frozen=True)
+class MotionLimits:
+    """Per-axis limits (3,) each, base frame: velocity m/s, acceleration m/s^2, jerk m/s^3."""
+
+    max_velocity: np.ndarray
+    max_acceleration: np.ndarray
+    max_jerk: np.ndarray
+
+    @classmethod
+    def of(cls, max_velocity, max_acceleration, max_jerk):
+        arrays = []
+        for name, value in (('max_velocity', max_velocity),
+                            ('max_acceleration', max_acceleration), ('max_jerk', max_jerk)):
+            arr = np.broadcast_to(np.asarray(value, dtype=float), (3,)).copy()
+            if not np.all(np.isfinite(arr)) or np.any(arr <= 0.0):
+                raise TrajectoryError(f'{name}: expected 3 finite values > 0, got {value!r}')
+            arrays.append(arr)
+        return cls(*arrays)
+
+
+@dataclass
+class Segment:
+    """One piece of a plan on [start, start + duration] s; ``trajectory`` None means a dwell
+    at ``position``."""
+
+    start: float
+    duration: float
+    position: np.ndarray
+    trajectory: Trajectory = None
+    label: str = ''
+
+    @property
+    def end(self):
+        return self.start + self.duration
+
+
+@dataclass
+class Task:
+    """A cyclic task: waypoints (k, 3) m, dwell (k,) s after each, repeated ``cycles`` times
+    from ``start`` (3,) m (the first waypoint when not given)."""
+
+    waypoints: np.ndarray
+    dwell: np.ndarray
+    cycles: int = 1
+    start: np.ndarray = None
+    limits: MotionLimits = None
+    name: str = 'task'
+    source: str = '<dict>'
+
+
+def task_from_dict(data, source='<dict>'):
+    """Build a :class:`Task` from a mapping (the task YAML schema); errors name the key."""
+    if not isinstance(data, dict):
+        raise RobotConfigError(f'{source}: expected a mapping at the top level')
+    points = data.get('waypoints')
+    if not isinstance(points, list) or not points:
+        raise RobotConfigError(f'{source}: waypoints: expected a non-empty list')
+    waypoints, dwell = [], []
+    for i, item in enumerate(points):
+        if isinstance(item, dict):
+            pos, wait = item.get('position'), item.get('dwell', 0.0)
+        else:
+            pos, wait = item, 0.0
+        try:
+            pos = np.asarray(pos, dtype=float)
+            wait = float(wait)
+        except (TypeError, ValueError):
+            raise RobotConfigError(f'{source}: waypoints[{i}]: expected position [x, y, z] and '
+                                   f'dwell s, got {item!r}') from None
+        if pos.shape != (3,) or not np.all(np.isfinite(pos)):
+            raise RobotConfigError(f'{source}: waypoints[{i}].position: expected 3 finite '
+                                   f'numbers, got {item!r}')
+        if not np.isfinite(wait) or wait < 0.0:
+            raise RobotConfigError(f'{source}: waypoints[{i}].dwell: expected >= 0 s')
+        waypoints.append(pos)
+        dwell.append(wait)
+    cycles = data.get('cycles', 1)
+    if not isinstance(cycles, int) or isinstance(cycles, bool) or cycles < 1:
+        raise RobotConfigError(f'{source}: cycles: expected an integer >= 1, got {cycles!r}')
+    start = data.get('start')
+    if start is not None:
+        start = np.asarray(start, dtype=float)
+        if start.shape != (3,) or not np.all(np.isfinite(start)):
+            raise RobotConfigError(f'{source}: start: expected 3 finite numbers')
+    limits = None
+    if 'limits' in data:
+        lim = data['limits']
+        try:
+            limits = MotionLimits.of(lim['max_velocity'], lim['max_acceleration'],
+                                     lim['max_jerk'])
+        except (KeyError, TypeError, TrajectoryError) as exc:
+            raise RobotConfigError(f'{source}: limits: {exc}') from None
+    return Task(np.array(waypoints), np.array(dwell), cycles, start, limits,
+                str(data.get('name', Path(source).stem)), source)
+
+
+def load_task(path):
+    """Load a task YAML file (see config/tasks/pick_and_place.yaml)."""
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except OSError as exc:
+        raise RobotConfigError(f'{path}: cannot read: {exc.strerror}') from None
+    except yaml.YAMLError as exc:
+        raise RobotConfigError(f'{path}: invalid YAML: {exc}') from None
+    return task_from_dict(data, str(path))
+
+
+@dataclass
+class MotionPlan:
+    """A chain of segments starting at t = 0 (s, plan time) from rest at ``start`` (3,) m.
+
+    ``sample(t)`` gives (p, v, a) in the base frame; after the last segment the platform holds
+    the final position.  ``cycle_ends`` lists the plan times at which each task cycle ends.
+    """
+
+    robot: object
+    limits: MotionLimits
+    start: np.ndarray
+    margin: float = 0.0
+    segments: list = field(default_factory=list)
+    cycle_ends: list = field(default_factory=list)
+
+    def __post_init__(self):
+        self.start = np.asarray(self.start, dtype=float)
+        self.check_target(self.start)
+        self._otg = Ruckig(3)
+        self._input = InputParameter(3)
+        self._input.max_velocity = self.limits.max_velocity.tolist()
+        self._input.max_acceleration = self.limits.max_acceleration.tolist()
+        self._input.max_jerk = self.limits.max_jerk.tolist()
+        self._cursor = 0
+
+    @property
+    def duration(self):
+        """Plan time s at which the last segment ends."""
+        return self.segments[-1].end if self.segments else 0.0
+
+    @property
+    def final_position(self):
+        return self.segments[-1].position if self.segments else self.start
+
+    def check_target(self, target):
+        """Raise TrajectoryError unless ``target`` (3,) is finite and reachable (with margin)."""
+        target = np.asarray(target, dtype=float)
+        if target.shape != (3,) or not np.all(np.isfinite(target)):
+            raise TrajectoryError(f'target {target.tolist()}: expected 3 finite numbers (m)')
+        if not self.robot.reachable(target, self.margin):
+            try:
+                self.robot.inverse_kinematics(target)
+                why = f'closer than the margin {self.margin} to the workspace boundary'
+            except UnreachableError as exc:
+                why = str(exc)
+            raise TrajectoryError(f'target {np.round(target, 4).tolist()} m is not reachable by '
+                                  f'{self.robot.name}: {why}')
+        return target
+
+    def _plan(self, p, v, a, target):
+        inp = self._input
+        inp.current_position, inp.current_velocity = p.tolist(), v.tolist()
+        inp.current_acceleration = a.tolist()
+        inp.target_position = target.tolist()
+        inp.target_velocity = [0.0, 0.0, 0.0]
+        inp.target_acceleration = [0.0, 0.0, 0.0]
+        traj = Trajectory(3)
+        result = self._otg.calculate(inp, traj)
+        if result not in (Result.Working, Result.Finished):
+            raise TrajectoryError(f'ruckig failed with {result} planning to '
+                                  f'{target.tolist()}')
+        return traj
+
+    def append_move(self, target, label='move'):
+        """Append a rest-to-rest move to ``target`` (3,) m; returns its Segment."""
+        target = self.check_target(target)
+        start = self.final_position
+        zero = np.zeros(3)
+        seg = Segment(self.duration, 0.0, target, None, label)
+        if not np.allclose(start, target, rtol=0.0, atol=1e-12):
+            traj = self._plan(start, zero, zero, target)
+            seg.duration, seg.trajectory = float(traj.duration), traj
+        self.segments.append(seg)
+        return seg
+
+    def append_dwell(self, duration, label='dwell'):
+        if duration > 0.0:
+            self.segments.append(Segment(self.duration, float(duration),
+                                         self.final_position.copy(), None, label))
+
+    def append_task(self, task):
+        """Append every cycle of ``task``: a move to each waypoint then its dwell."""
+        for target in task.waypoints:
+            self.check_target(target)
+        for cycle in range(task.cycles):
+            for i, (target, wait) in enumerate(zip(task.waypoints, task.dwell)):
+                self.append_move(target, f'cycle {cycle} waypoint {i}')
+                self.append_dwell(wait, f'cycle {cycle} dwell {i}')
+            self.cycle_ends.append(self.duration)
+
+    def sample(self, t):
+        """(p, v, a) (3,) each at plan time ``t`` s (clamped to [0, duration])."""
+        segs = self.segments
+        if not segs or t <= 0.0:
+            pos = self.start if not segs or t <= 0.0 else segs[-1].position
+            return pos.copy(), np.zeros(3), np.zeros(3)
+        i = self._cursor if self._cursor < len(segs) else 0
+        if segs[i].start > t:
+            i = 0
+        while i < len(segs) - 1 and segs[i].end < t:
+            i += 1
+        self._cursor = i
+        seg = segs[i]
+        if seg.trajectory is None or t >= seg.end:
+            return seg.position.copy(), np.zeros(3), np.zeros(3)
+        p, v, a = seg.trajectory.at_time(t - seg.start)
+        return np.array(p), np.array(v), np.array(a)
+
+    def sample_many(self, times):
+        """(p, v, a), each (k, 3), at the plan times ``times`` (k,)."""
+        out = np.array([np.concatenate(self.sample(float(t))) for t in np.asarray(times)])
+        return out[:, 0:3], out[:, 3:6], out[:, 6:9]
+
+    def retarget(self, t, goal):
+        """Replace the plan after time ``t`` by a single move from the state at ``t`` to
+        ``goal`` (3,) m, ending at rest.  The goal is checked first: on TrajectoryError the
+        plan is unchanged.  Returns the new Segment."""
+        goal = self.check_target(goal)
+        p, v, a = self.sample(t)
+        traj = self._plan(p, v, a, goal)
+        keep = [s for s in self.segments if s.start < t]
+        if keep:
+            keep[-1].duration = max(0.0, t - keep[-1].start)
+            last = keep[-1]
+            if last.trajectory is not None and t < last.start + float(last.trajectory.duration):
+                last.position = p
+        elif t > 0.0:
+            keep = [Segment(0.0, t, self.start.copy(), None, 'hold')]
+        self.segments = keep
+        self._cursor = 0
+        seg = Segment(t, float(traj.duration), goal, traj, 'goal')
+        self.segments.append(seg)
+        self.cycle_ends = [c for c in self.cycle_ends if c <= t]
+        return seg
+
+
+def plan_task(robot, task, limits=None, margin=0.0, start=None):
+    """A :class:`MotionPlan` for ``task`` from ``start`` (default: task.start, else its first
+    waypoint).  ``limits`` override the task's own."""
+    limits = limits or task.limits
+    if limits is None:
+        raise TrajectoryError(f'{task.source}: no motion limits given')
+    if start is None:
+        start = task.start if task.start is not None else task.waypoints[0]
+    plan = MotionPlan(robot, limits, np.asarray(start, dtype=float), margin)
+    plan.append_task(task)
+    return plan

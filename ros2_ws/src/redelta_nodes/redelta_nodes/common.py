@@ -1,0 +1,97 @@
+"""Plumbing shared by the redelta nodes: clean start/stop, diagnostics, dropped messages."""
+
+import sys
+import time
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+from . import qos
+from .parameters import StartupError
+
+OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
+STEADY = Clock(clock_type=ClockType.STEADY_TIME)
+
+
+def run_node(factory, args=None, name='redelta node'):
+    """rclpy.init, build the node with ``factory()``, spin a SingleThreadedExecutor until
+    SIGINT/shutdown.  A StartupError is logged as one clear line and the process exits with
+    status 2 (no traceback)."""
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        node = factory()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        executor.spin()
+    except StartupError as exc:
+        print(f'[{name}] cannot start: {exc}', file=sys.stderr, flush=True)
+        code = 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            try:
+                node.shutdown_hook()
+            except Exception:
+                pass
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+class Diagnostics:
+    """Publishes one DiagnosticStatus named '<namespace>/<node>' on /diagnostics, at most every
+    ``period`` s of steady time unless forced (an event)."""
+
+    def __init__(self, node, hardware_id, period=0.5):
+        self.node = node
+        self.pub = node.create_publisher(DiagnosticArray, '/diagnostics', qos.EVENTS)
+        ns = node.get_namespace().rstrip('/')
+        self.name = f'{ns}/{node.get_name()}'.lstrip('/')
+        self.hardware_id = hardware_id
+        self.period = period
+        self._last = -1e9
+
+    def publish(self, level, message, values, force=False):
+        now = time.monotonic()
+        if not force and now - self._last < self.period:
+            return
+        self._last = now
+        status = DiagnosticStatus(level=level, name=self.name, message=message,
+                                  hardware_id=self.hardware_id)
+        status.values = [KeyValue(key=str(k), value=str(v)) for k, v in values.items()]
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = self.node.get_clock().now().to_msg()
+        self.pub.publish(array)
+
+
+class DropCounter:
+    """Counts dropped messages per topic, logs a throttled warning and keeps the last reason
+    for the diagnostics."""
+
+    def __init__(self, node, diagnostics=None, throttle=1.0):
+        self.node = node
+        self.diagnostics = diagnostics
+        self.throttle = throttle
+        self.counts = {}
+        self.last_reason = ''
+
+    def drop(self, topic, reason):
+        self.counts[topic] = self.counts.get(topic, 0) + 1
+        self.last_reason = f'{topic}: {reason}'
+        self.node.get_logger().warning(f'dropped a message on {topic}: {reason}',
+                                       throttle_duration_sec=self.throttle)
+        if self.diagnostics is not None:
+            self.diagnostics.publish(WARN, f'dropped message on {topic}: {reason}',
+                                     {'dropped_' + topic: self.counts[topic],
+                                      'reason': reason}, force=self.counts[topic] <= 3)
+
+    def values(self):
+        out = {f'dropped_{k}': v for k, v in self.counts.items()}
+        if self.last_reason:
+            out['last_drop_reason'] = self.last_reason
+        return out

@@ -1,0 +1,152 @@
+"""Message <-> numpy conversions with validation (a bad message raises MessageError naming the
+field, the node drops it and reports why).  Times are integer nanoseconds so that stamps of
+the same lockstep step compare exactly."""
+
+import math
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Transform, Twist
+from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
+
+PLATFORM_JOINT = 'platform'
+BASE_FRAME = 'base'
+
+
+class MessageError(ValueError):
+    """A malformed message: the text says which field is wrong and why."""
+
+
+def stamp_ns(stamp):
+    """builtin_interfaces/Time -> int ns."""
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def ns_to_stamp(ns, out=None):
+    out = Time() if out is None else out
+    out.sec, out.nanosec = divmod(int(ns), 1_000_000_000)
+    return out
+
+
+def _finite(values, field):
+    arr = np.asarray(values, dtype=float)
+    if not np.all(np.isfinite(arr)):
+        raise MessageError(f'{field}: non-finite value in {np.round(arr, 6).tolist()}')
+    return arr
+
+
+class JointStateReader:
+    """Validates sensor_msgs/JointState against the robot's joint names and reorders it.
+
+    ``fields``: which of 'position', 'velocity', 'effort' must have one finite value per
+    joint.  Names must be exactly the robot's joints in any order (unknown, missing or
+    duplicated names are rejected).
+    """
+
+    def __init__(self, joint_names, fields):
+        self.names = tuple(joint_names)
+        self.fields = tuple(fields)
+        self._index = {name: i for i, name in enumerate(self.names)}
+        self._last_names, self._last_order = self.names, None
+
+    def _order(self, names):
+        names = tuple(names)
+        if names == self._last_names:
+            return self._last_order
+        unknown = [n for n in names if n not in self._index]
+        if unknown:
+            raise MessageError(f'name: unknown joint(s) {unknown}; expected {list(self.names)}')
+        missing = [n for n in self.names if n not in names]
+        if missing or len(names) != len(self.names):
+            raise MessageError(f'name: missing or repeated joint(s) {missing or list(names)}; '
+                               f'expected {list(self.names)}')
+        order = np.array([names.index(n) for n in self.names])
+        self._last_names, self._last_order = names, order
+        return order
+
+    def read(self, msg):
+        """Returns a tuple of (n,) arrays in robot order, one per requested field."""
+        order = self._order(msg.name)
+        out = []
+        n = len(self.names)
+        for field in self.fields:
+            values = getattr(msg, field)
+            if len(values) != n:
+                raise MessageError(f'{field}: expected {n} values (one per joint), got '
+                                   f'{len(values)}')
+            arr = _finite(values, field)
+            out.append(arr if order is None else arr[order])
+        return tuple(out)
+
+
+def read_reference(msg):
+    """trajectory_msgs/MultiDOFJointTrajectory (one point, joint 'platform') -> p, v, a (3,)."""
+    if len(msg.points) != 1:
+        raise MessageError(f'points: expected exactly 1 point, got {len(msg.points)}')
+    if list(msg.joint_names) != [PLATFORM_JOINT]:
+        raise MessageError(f'joint_names: expected [{PLATFORM_JOINT!r}], got '
+                           f'{list(msg.joint_names)}')
+    point = msg.points[0]
+    for field in ('transforms', 'velocities', 'accelerations'):
+        if len(getattr(point, field)) != 1:
+            raise MessageError(f'points[0].{field}: expected 1 entry, got '
+                               f'{len(getattr(point, field))}')
+    t = point.transforms[0].translation
+    v = point.velocities[0].linear
+    a = point.accelerations[0].linear
+    return (_finite((t.x, t.y, t.z), 'points[0].transforms[0].translation'),
+            _finite((v.x, v.y, v.z), 'points[0].velocities[0].linear'),
+            _finite((a.x, a.y, a.z), 'points[0].accelerations[0].linear'))
+
+
+def make_reference(frame_id=BASE_FRAME):
+    """A reusable reference message with its single point allocated once."""
+    msg = MultiDOFJointTrajectory()
+    msg.header.frame_id = frame_id
+    msg.joint_names = [PLATFORM_JOINT]
+    point = MultiDOFJointTrajectoryPoint()
+    point.transforms = [Transform()]
+    point.transforms[0].rotation.w = 1.0
+    point.velocities = [Twist()]
+    point.accelerations = [Twist()]
+    msg.points = [point]
+    return msg
+
+
+def fill_reference(msg, ns, p, v, a):
+    ns_to_stamp(ns, msg.header.stamp)
+    point = msg.points[0]
+    t = point.transforms[0].translation
+    t.x, t.y, t.z = float(p[0]), float(p[1]), float(p[2])
+    lin = point.velocities[0].linear
+    lin.x, lin.y, lin.z = float(v[0]), float(v[1]), float(v[2])
+    acc = point.accelerations[0].linear
+    acc.x, acc.y, acc.z = float(a[0]), float(a[1]), float(a[2])
+    return msg
+
+
+def read_vector3(vec, field):
+    return _finite((vec.x, vec.y, vec.z), field)
+
+
+def set_vector3(vec, values):
+    vec.x, vec.y, vec.z = float(values[0]), float(values[1]), float(values[2])
+
+
+def read_wrench(msg, field='wrench'):
+    """geometry_msgs/WrenchStamped -> force (3,) N.  The torque part must be finite too (the
+    platform only translates, so a torque does nothing and is ignored)."""
+    read_vector3(msg.wrench.torque, f'{field}.torque')
+    return read_vector3(msg.wrench.force, f'{field}.force')
+
+
+def read_point(msg):
+    """geometry_msgs/PointStamped -> (3,) m; frame must be empty or the base frame."""
+    if msg.header.frame_id not in ('', BASE_FRAME):
+        raise MessageError(f'header.frame_id: expected {BASE_FRAME!r} (or empty), got '
+                           f'{msg.header.frame_id!r}')
+    return read_vector3(msg.point, 'point')
+
+
+def is_finite_number(x):
+    return isinstance(x, (int, float)) and math.isfinite(x)

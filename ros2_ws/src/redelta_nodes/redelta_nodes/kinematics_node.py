@@ -1,0 +1,89 @@
+"""kinematics node: inverse kinematics, Jacobian and inverse dynamics of each reference.
+
+For every ``reference`` (platform p, v, a) it publishes, with the same stamp:
+- ``joint_reference`` (sensor_msgs/JointState): q = IK(p) rad and qdot = J(p) v rad/s for the
+  robot's joints (names from the robot YAML);
+- ``wrench_feedforward`` (geometry_msgs/WrenchStamped, base frame): the task wrench
+  W = M(p) a + h(p, v) N that makes the platform follow the reference.
+A malformed or unreachable reference is dropped with a throttled warning and a diagnostic.
+"""
+
+from geometry_msgs.msg import WrenchStamped
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import MultiDOFJointTrajectory
+
+from redelta_core import UnreachableError
+
+from . import qos
+from .common import OK, STEADY, WARN, Diagnostics, DropCounter, run_node
+from .conversions import BASE_FRAME, MessageError, read_reference, set_vector3
+from .parameters import ParameterSet, Spec, load_robot_parameter
+
+
+def parameter_specs():
+    return [
+        Spec('robot', '', "the controller's robot YAML (path or topology name)",
+             read_only=True),
+        Spec('payload_mass', 0.0, 'payload the controller assumes on the platform, kg',
+             (0.0, 100.0), read_only=True),
+    ]
+
+
+class KinematicsNode(Node):
+    def __init__(self):
+        super().__init__('kinematics', namespace='delta')
+        self.params = ParameterSet(self, parameter_specs())
+        self.robot = load_robot_parameter(self.params['robot'], self.params['payload_mass'])
+        self.diagnostics = Diagnostics(self, self.robot.name)
+        self.drops = DropCounter(self, self.diagnostics)
+        self.joint_msg = JointState(name=list(self.robot.joint_names))
+        self.wrench_msg = WrenchStamped()
+        self.wrench_msg.header.frame_id = BASE_FRAME
+        self.joint_pub = self.create_publisher(JointState, 'joint_reference', qos.STREAM)
+        self.wrench_pub = self.create_publisher(WrenchStamped, 'wrench_feedforward', qos.STREAM)
+        self.create_subscription(MultiDOFJointTrajectory, 'reference', self._on_reference,
+                                 qos.STREAM)
+        self.count = 0
+        self.create_timer(0.5, self._report, clock=STEADY)
+
+    def _on_reference(self, msg):
+        try:
+            p, v, a = read_reference(msg)
+            state = self.robot.arm_state(p)
+        except MessageError as exc:
+            self.drops.drop('reference', str(exc))
+            return
+        except UnreachableError as exc:
+            self.drops.drop('reference', f'unreachable: {exc}')
+            return
+        jac = state.jacobian[0]
+        wrench = self.robot.task_wrench(p, v, a)
+        js = self.joint_msg
+        js.header.stamp = msg.header.stamp
+        js.position = state.q[0].tolist()
+        js.velocity = (jac @ v).tolist()
+        self.joint_pub.publish(js)
+        w = self.wrench_msg
+        w.header.stamp = msg.header.stamp
+        set_vector3(w.wrench.force, wrench)
+        self.wrench_pub.publish(w)
+        self.count += 1
+
+    def _report(self):
+        values = {'references': self.count}
+        values.update(self.drops.values())
+        level = WARN if self.drops.counts else OK
+        self.diagnostics.publish(level, 'running' if level == OK else self.drops.last_reason,
+                                 values, force=True)
+
+    def shutdown_hook(self):
+        pass
+
+
+def main(args=None):
+    return run_node(KinematicsNode, args, 'kinematics')
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,326 @@
+"""plant node: the simulated robot (exact forward dynamics, fixed-step RK4, zero-order hold).
+
+Its own robot YAML (``robot``, plus ``payload_mass``, friction, a torque-limit scale and seeded
+sensor noise) may differ from the controller's.  Subscribes ``joint_command`` (effort, N m)
+and ``external_wrench`` (geometry_msgs/WrenchStamped, base frame, held until the next one);
+publishes ``joint_states`` (measured q, qdot and the effort applied during the last step),
+``platform_pose`` (the true position) and /diagnostics.  It never applies a non-finite or
+over-limit torque: such commands are dropped (non-finite) or saturated.
+
+Fault injection: ``failed_actuators`` (runtime parameter, actuators that produce no torque)
+and ``scheduled_failure_actuator`` / ``scheduled_failure_time`` (one actuator fails when the
+simulated time reaches that value: reproducible).
+
+Modes: lockstep (``lockstep: true``): publishes /clock and the state of step k, then waits
+for the joint_command stamped t_k; only then integrates to t_{k+1}.  While waiting it
+re-sends the clock and state every ``resend_period`` s (a reader that joined late still
+starts).  Real time: a wall-clock timer steps at ``rate``; when the newest command is older
+than ``command_timeout`` a safe stop holds the platform (gravity compensation plus damping
+from the plant's own model) until commands are fresh again; reported on /diagnostics.
+"""
+
+import time
+
+import numpy as np
+from geometry_msgs.msg import PoseStamped, WrenchStamped
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+from redelta_core import UnreachableError
+from redelta_core.simulation import Friction, PlantSimulator, safe_stop_torque
+
+from . import qos
+from .common import ERROR, OK, STEADY, WARN, Diagnostics, DropCounter, run_node
+from .conversions import (BASE_FRAME, JointStateReader, MessageError, ns_to_stamp, read_wrench,
+                          set_vector3, stamp_ns)
+from .parameters import ParameterSet, Spec, StartupError, finite_vector, load_robot_parameter
+
+NS = 1_000_000_000
+WINDOW = 20000
+
+
+def parameter_specs():
+    return [
+        Spec('robot', '', "the plant's robot YAML (path or topology name)", read_only=True),
+        Spec('payload_mass', 0.0, 'payload on the platform unknown to the controller, kg',
+             (0.0, 100.0), read_only=True),
+        Spec('rate', 1000.0, 'simulation and control rate, Hz', (1.0, 10000.0),
+             read_only=True),
+        Spec('lockstep', True, 'lockstep with /clock (true) or wall-clock real time (false)',
+             read_only=True),
+        Spec('initial_position', [-0.1525, 0.0, -0.775], 'platform start, m (base frame)',
+             check=finite_vector(), read_only=True),
+        Spec('viscous_friction', 0.0, 'joint viscous friction, N m s/rad', (0.0, 1000.0),
+             read_only=True),
+        Spec('coulomb_friction', 0.0, 'joint Coulomb friction, N m', (0.0, 1000.0),
+             read_only=True),
+        Spec('torque_limit_scale', 1.0, "plant saturation = scale x the YAML's torque_max",
+             (0.0, 10.0), read_only=True),
+        Spec('position_noise', 0.0, 'joint angle noise std, rad', (0.0, 0.1), read_only=True),
+        Spec('velocity_noise', 0.0, 'joint rate noise std, rad/s', (0.0, 10.0),
+             read_only=True),
+        Spec('noise_seed', 0, 'seed of the sensor noise', (0, 2**31 - 1), read_only=True),
+        Spec('failed_actuators', None, 'actuator indices (0-based) that produce no torque',
+             kind='int_array'),
+        Spec('scheduled_failure_actuator', -1, 'actuator that fails at scheduled_failure_time '
+             '(-1: none)', (-1, 63), read_only=True),
+        Spec('scheduled_failure_time', 0.0, 'simulated time of the scheduled failure, s',
+             (0.0, 1.0e6), read_only=True),
+        Spec('command_timeout', 0.02, 'real time: a command older than this (s) engages the '
+             'safe stop', (0.0001, 10.0)),
+        Spec('safe_stop_damping', 40.0, 'safe stop: task-space damping, 1/s', (0.0, 1000.0)),
+        Spec('resend_period', 0.2, 'lockstep: re-send clock and state while waiting, s',
+             (0.01, 10.0)),
+    ]
+
+
+class PlantNode(Node):
+    def __init__(self):
+        super().__init__('plant', namespace='delta')
+        self.params = ParameterSet(self, parameter_specs(), self._on_change)
+        prm = self.params
+        if self.get_parameter('use_sim_time').value:
+            raise StartupError('the plant is the clock: run it with use_sim_time false')
+        robot = load_robot_parameter(prm['robot'], prm['payload_mass'])
+        scale = prm['torque_limit_scale']
+        if scale != 1.0:
+            from dataclasses import replace
+            robot = replace(robot, torque_max=robot.torque_max * scale,
+                            torque_min=robot.torque_min * scale, _cache={})
+        self.robot = robot
+        n = robot.n
+        self._check_indices(prm['failed_actuators'], StartupError)
+        sched = prm['scheduled_failure_actuator']
+        if sched >= n:
+            raise StartupError(f"parameter 'scheduled_failure_actuator': {sched} outside "
+                               f'-1..{n - 1}')
+        self.dt_ns = int(round(NS / prm['rate']))
+        try:
+            self.sim = PlantSimulator(
+                robot, self.dt_ns / NS, prm['initial_position'],
+                friction=Friction(prm['viscous_friction'], prm['coulomb_friction']),
+                position_noise=prm['position_noise'], velocity_noise=prm['velocity_noise'],
+                seed=prm['noise_seed'])
+        except UnreachableError as exc:
+            raise StartupError(f"parameter 'initial_position': {exc}") from None
+        self.manual_failed = set(prm['failed_actuators'])
+        self.scheduled = (sched, prm['scheduled_failure_time']) if sched >= 0 else None
+        self._apply_failures()
+        self.lockstep = prm['lockstep']
+        self.diagnostics = Diagnostics(self, robot.name)
+        self.drops = DropCounter(self, self.diagnostics)
+        self.reader = JointStateReader(robot.joint_names, ('effort',))
+        self.external_force = None
+        self.state_msg = JointState(name=list(robot.joint_names))
+        self.pose_msg = PoseStamped()
+        self.pose_msg.header.frame_id = BASE_FRAME
+        self.pose_msg.pose.orientation.w = 1.0
+        self.clock_msg = Clock()
+        self.state_pub = self.create_publisher(JointState, 'joint_states', qos.CONTROL)
+        self.pose_pub = self.create_publisher(PoseStamped, 'platform_pose', qos.EVENTS)
+        self.clock_pub = self.create_publisher(Clock, '/clock', qos.CONTROL) \
+            if self.lockstep else None
+        self.create_subscription(JointState, 'joint_command', self._on_command, qos.CONTROL)
+        self.create_subscription(WrenchStamped, 'external_wrench', self._on_wrench, qos.CONTROL)
+        # statistics
+        self.step_walls = np.zeros(WINDOW)
+        self.latencies = np.zeros(WINDOW)
+        self.latency_count = 0
+        self.missed_deadlines = 0
+        self.saturated_steps = 0
+        self.rejected_commands = 0
+        self.first_wall = None
+        self.published_wall = time.perf_counter()
+        self.safe_stop = False
+        self.safe_stop_count = 0
+        self.latest_command = None      # (tau, receipt steady s)
+        self.create_timer(0.5, self._report, clock=STEADY)
+        if self.lockstep:
+            self.create_timer(prm['resend_period'], self._resend, clock=STEADY)
+            self._publish_state()
+        else:
+            self.create_timer(1.0 / prm['rate'], self._on_tick)
+        self.get_logger().info(f'{robot.name}: {"lockstep" if self.lockstep else "real time"} '
+                               f'at {prm["rate"]:g} Hz from {prm["initial_position"]}')
+
+    # ------------------------------------------------------------------ parameters
+    def _check_indices(self, indices, error):
+        bad = [i for i in indices if not 0 <= i < self.robot.n]
+        if bad:
+            reason = f'failed_actuators: indices {bad} outside 0..{self.robot.n - 1}'
+            if error is StartupError:
+                raise StartupError(f'parameter {reason}')
+            return reason
+        return None
+
+    def _on_change(self, changes, values):
+        if 'failed_actuators' in changes:
+            reason = self._check_indices(values['failed_actuators'], None)
+            if reason:
+                return reason
+            self.manual_failed = set(values['failed_actuators'])
+            self._apply_failures()
+            self.get_logger().warning(f'failed actuators now {sorted(self.failed_set())}')
+        return None
+
+    def failed_set(self):
+        failed = set(self.manual_failed)
+        if self.scheduled is not None and self.sim.time >= self.scheduled[1] - 1e-12:
+            failed.add(self.scheduled[0])
+        return failed
+
+    def _apply_failures(self):
+        self.sim.set_failed(sorted(self.failed_set()))
+
+    # ------------------------------------------------------------------ inputs
+    def _on_wrench(self, msg):
+        try:
+            self.external_force = read_wrench(msg)
+        except MessageError as exc:
+            self.drops.drop('external_wrench', str(exc))
+
+    def _on_command(self, msg):
+        try:
+            (tau,) = self.reader.read(msg)
+        except MessageError as exc:
+            self.rejected_commands += 1
+            self.drops.drop('joint_command', str(exc))
+            return
+        ns = stamp_ns(msg.header.stamp)
+        if not self.lockstep:
+            now = time.time_ns()
+            if self.latency_count < 10 * WINDOW:
+                self.latencies[self.latency_count % WINDOW] = (now - ns) * 1e-9
+                self.latency_count += 1
+            self.latest_command = (tau, time.monotonic())
+            return
+        if ns != self.sim.steps * self.dt_ns:
+            return                          # an answer to a re-sent state: already stepped
+        wall = time.perf_counter()
+        step_wall = wall - self.published_wall
+        if self.first_wall is None:
+            self.first_wall, self.first_step = wall, self.sim.steps
+        self.step_walls[self.sim.steps % WINDOW] = step_wall
+        if step_wall > self.dt_ns / NS:
+            self.missed_deadlines += 1
+        self._step(tau)
+        self._publish_state()
+
+    def _step(self, tau):
+        if self.scheduled is not None and self.scheduled[0] not in self.sim.failed.nonzero()[0]:
+            if self.sim.time >= self.scheduled[1] - 1e-12:
+                self._apply_failures()
+                self.get_logger().warning(f'scheduled failure: actuator {self.scheduled[0]} '
+                                          f'stops producing torque at t = {self.sim.time:.3f} s')
+        _, saturated = self.sim.limit(tau)
+        if saturated.any():
+            self.saturated_steps += 1
+        try:
+            self.sim.step(tau, self.external_force)
+        except (UnreachableError, np.linalg.LinAlgError) as exc:
+            self.get_logger().error(f'simulation left the workspace: {exc}; holding still',
+                                    throttle_duration_sec=1.0)
+            self.sim.velocity[:] = 0.0
+
+    def _publish_state(self):
+        ns = self.sim.steps * self.dt_ns
+        if self.clock_pub is not None:
+            ns_to_stamp(ns, self.clock_msg.clock)
+            self.clock_pub.publish(self.clock_msg)
+        stamp = ns_to_stamp(ns) if self.lockstep else self.get_clock().now().to_msg()
+        meas = self.sim.measure()
+        js = self.state_msg
+        js.header.stamp = stamp
+        js.position = meas.position.tolist()
+        js.velocity = meas.velocity.tolist()
+        js.effort = meas.effort.tolist()
+        self.published_wall = time.perf_counter()
+        self.state_pub.publish(js)
+        pose = self.pose_msg
+        pose.header.stamp = stamp
+        set_vector3(pose.pose.position, self.sim.position)
+        self.pose_pub.publish(pose)
+
+    def _resend(self):
+        if time.perf_counter() - self.published_wall >= self.params['resend_period']:
+            self._publish_state()
+
+    def _on_tick(self):
+        fresh = (self.latest_command is not None and
+                 time.monotonic() - self.latest_command[1] <= self.params['command_timeout'])
+        if fresh:
+            if self.safe_stop:
+                self.get_logger().info('commands fresh again: leaving the safe stop')
+                self.safe_stop = False
+            tau = self.latest_command[0]
+        else:
+            if not self.safe_stop:
+                self.safe_stop = True
+                self.safe_stop_count += 1
+                why = 'no command yet' if self.latest_command is None else \
+                    f'newest command older than {self.params["command_timeout"]} s'
+                self.get_logger().warning(f'safe stop engaged: {why}')
+                self.diagnostics.publish(WARN, f'safe stop: {why}', self._values(), force=True)
+            tau = safe_stop_torque(self.robot, self.sim.position, self.sim.velocity,
+                                   self.params['safe_stop_damping'], self.sim.failed)
+        wall = time.perf_counter()
+        if self.first_wall is None:
+            self.first_wall, self.first_step = wall, self.sim.steps
+        self._step(tau)
+        self._publish_state()
+
+    # ------------------------------------------------------------------ status
+    def _values(self):
+        steps = self.sim.steps
+        values = {'mode': 'lockstep' if self.lockstep else 'real time',
+                  'steps': steps, 'sim_time': f'{self.sim.time:.6f}',
+                  'failed_actuators': sorted(self.failed_set()),
+                  'applied_effort': np.round(self.sim.applied, 4).tolist(),
+                  'saturated_steps': self.saturated_steps,
+                  'missed_deadlines': self.missed_deadlines,
+                  'rejected_commands': self.rejected_commands,
+                  'safe_stop': self.safe_stop, 'safe_stop_count': self.safe_stop_count}
+        if self.first_wall is not None and steps > self.first_step:
+            wall = time.perf_counter() - self.first_wall
+            simulated = (steps - self.first_step) * self.dt_ns / NS
+            values['real_time_factor'] = f'{simulated / wall:.4f}'
+        if self.lockstep and steps:
+            k = min(steps, WINDOW)
+            walls = self.step_walls[:k] * 1e6
+            values['step_wall_p50_us'] = f'{np.percentile(walls, 50):.1f}'
+            values['step_wall_p99_us'] = f'{np.percentile(walls, 99):.1f}'
+        if self.latency_count:
+            lat = self.latencies[:min(self.latency_count, WINDOW)] * 1e6
+            values['command_latency_p50_us'] = f'{np.percentile(lat, 50):.1f}'
+            values['command_latency_p99_us'] = f'{np.percentile(lat, 99):.1f}'
+            values['command_latency_samples'] = self.latency_count
+        if self.lockstep and self.published_wall is not None:
+            values['waiting_for_step'] = steps
+            values['waiting_s'] = f'{time.perf_counter() - self.published_wall:.3f}'
+        values.update(self.drops.values())
+        return values
+
+    def _report(self):
+        values = self._values()
+        if self.safe_stop:
+            level, text = ERROR, 'safe stop engaged'
+        elif self.lockstep and time.perf_counter() - self.published_wall > 1.0:
+            level, text = WARN, (f'waiting for joint_command of step {self.sim.steps} '
+                                 f'(t = {self.sim.time:.3f} s) for {values["waiting_s"]} s')
+        elif self.drops.counts:
+            level, text = WARN, self.drops.last_reason
+        else:
+            level, text = OK, 'running'
+        self.diagnostics.publish(level, text, values, force=True)
+
+    def shutdown_hook(self):
+        pass
+
+
+def main(args=None):
+    return run_node(PlantNode, args, 'plant')
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
