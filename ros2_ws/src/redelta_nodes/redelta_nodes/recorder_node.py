@@ -29,11 +29,13 @@ from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 from rclpy.exceptions import ParameterException
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
 from redelta_core.bags import STORAGES, BagError, BagWriter
-from redelta_nodes.bag_support import UnknownTypeError, bag_qos, message_class
+from redelta_nodes.bag_support import (UnknownTypeError, bag_qos, message_class,
+                                       parameter_value)
 
 EXIT_BAD_INPUT = 2
 CLOCK_TOPIC = '/clock'
@@ -58,14 +60,14 @@ class RecorderNode(Node):
     def __init__(self):
         super().__init__('recorder')
         self._declare()
-        p = {name: self.get_parameter(name).value for name in (
+        p = {name: parameter_value(self, name) for name in (
             'output', 'storage', 'topics', 'scope', 'include_topics', 'exclude_topics',
             'queue_depth', 'split_size', 'split_duration', 'flush_period', 'discovery_period')}
         self._check(p)
         self.params = p
         self.use_sim_time = bool(self.get_parameter('use_sim_time').value)
         self.sim_now_ns = 0
-        self._subscriptions = {}    # topic -> subscription
+        self._recording_subs = {}    # topic -> subscription
         self._handles = {}          # topic -> bag handle
         self._warned = set()
         self.received = 0
@@ -89,6 +91,9 @@ class RecorderNode(Node):
     # -- parameters ---------------------------------------------------------------------------
     def _declare(self):
         def declare(name, value, description, ptype):
+            # An empty list has no type for rclpy: declare it typed and uninitialised
+            # (parameter_value reads that as []).
+            value = Parameter.Type.STRING_ARRAY if value == [] else value
             self.declare_parameter(name, value, ParameterDescriptor(
                 description=description, type=ptype, read_only=True))
         S, SA = ParameterType.PARAMETER_STRING, ParameterType.PARAMETER_STRING_ARRAY
@@ -196,7 +201,7 @@ class RecorderNode(Node):
                 self.received += 1
                 self.bag.write(handle, self.sim_now_ns, data)
 
-        self._subscriptions[topic] = self.create_subscription(
+        self._recording_subs[topic] = self.create_subscription(
             cls, topic, on_clock if clock else on_message, qos, raw=True)
         if handle is not None or clock:
             self._handles[topic] = handle

@@ -34,11 +34,13 @@ from rclpy.duration import Duration
 from rclpy.exceptions import ParameterException
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
 from redelta_core.bags import BagError, BagReader, playback_schedule, released_until
-from redelta_nodes.bag_support import UnknownTypeError, message_class, replay_qos
+from redelta_nodes.bag_support import (UnknownTypeError, message_class, parameter_value,
+                                       replay_qos)
 
 EXIT_BAD_INPUT = 2
 CLOCK_TOPIC = '/clock'
@@ -65,7 +67,7 @@ class ReplayNode(Node):
     def __init__(self):
         super().__init__('replay')
         self._declare()
-        p = {name: self.get_parameter(name).value for name in (
+        p = {name: parameter_value(self, name) for name in (
             'bag', 'rate', 'start_offset', 'loop', 'topics', 'remap', 'queue_depth',
             'wait_for_subscribers', 'sim_time_origin', 'exit_at_end')}
         self.params = p
@@ -137,6 +139,9 @@ class ReplayNode(Node):
 
     def _declare(self):
         def declare(name, value, description, ptype):
+            # An empty list has no type for rclpy: declare it typed and uninitialised
+            # (parameter_value reads that as []).
+            value = Parameter.Type.STRING_ARRAY if value == [] else value
             self.declare_parameter(name, value, ParameterDescriptor(
                 description=description, type=ptype, read_only=True))
         T = ParameterType
