@@ -115,11 +115,11 @@ class ReplayNode(Node):
         self.due = [due[i] for i in keep]
         self.cycle = self.due[-1] + 1           # length of one pass, ns of playback time
         self.origin_ns = self.bag_start + offset_ns
-        self.publishers = {}
+        self.outputs = {}
         for topic in classes:
             name = remap.get(topic, topic)
             qos = replay_qos(reader.topics[topic].qos, p['queue_depth'])
-            self.publishers[topic] = self.create_publisher(classes[topic], name, qos)
+            self.outputs[topic] = self.create_publisher(classes[topic], name, qos)
             self.get_logger().info(f'replaying {topic} -> {name} ({reader.topics[topic].msgtype}'
                                    f', {sum(1 for m in self.messages if m.topic == topic)} '
                                    'messages)')
@@ -166,7 +166,7 @@ class ReplayNode(Node):
     # -- common -------------------------------------------------------------------------------
     def subscribers_ready(self):
         need = self.params['wait_for_subscribers']
-        return all(pub.get_subscription_count() >= need for pub in self.publishers.values())
+        return all(pub.get_subscription_count() >= need for pub in self.outputs.values())
 
     def _release_until(self, elapsed):
         """Publish, in recorded order, every message due by ``elapsed`` ns of playback time."""
@@ -175,7 +175,7 @@ class ReplayNode(Node):
             end = released_until(self.due, local)
             while self.next_index < end:
                 message = self.messages[self.next_index]
-                self.publishers[message.topic].publish(message.data)
+                self.outputs[message.topic].publish(message.data)
                 self.next_index += 1
                 self.published += 1
             if self.next_index < len(self.messages):
@@ -234,7 +234,7 @@ class ReplayNode(Node):
             self._release_until(time.monotonic_ns() - start)
 
     def wait_acknowledged(self, timeout=5.0):
-        for pub in self.publishers.values():
+        for pub in self.outputs.values():
             if pub.qos_profile.reliability == ReliabilityPolicy.RELIABLE:
                 pub.wait_for_all_acked(Duration(nanoseconds=int(timeout * 1e9)))
 
