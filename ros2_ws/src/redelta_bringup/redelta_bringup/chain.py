@@ -169,6 +169,8 @@ class ChainRun:
         return k if 0 <= k <= self.steps else None
 
     def _make_monitor(self):
+        """The recording node: raw (serialized) subscriptions so that the callbacks stay cheap
+        at 1 kHz; the samples are deserialized after the run (:meth:`_decode`)."""
         from diagnostic_msgs.msg import DiagnosticArray
         from geometry_msgs.msg import PoseStamped
         from rclpy.node import Node
@@ -176,49 +178,65 @@ class ChainRun:
         from trajectory_msgs.msg import MultiDOFJointTrajectory
         from redelta_nodes import qos
         node = Node('demo_monitor', namespace='delta')
+        self.raw = {'pose': [], 'reference': [], 'command': [], 'state': []}
+        self.types = {'pose': PoseStamped, 'reference': MultiDOFJointTrajectory,
+                      'command': JointState, 'state': JointState}
         self.last_pose_step = -1
+        self._pose_count = 0
+        from rclpy.serialization import deserialize_message
 
-        def on_pose(msg):
-            k = self._index(msg.header.stamp)
-            if k is not None:
-                p = msg.pose.position
-                self.pose[k] = (p.x, p.y, p.z)
+        def on_pose(data):
+            self.raw['pose'].append(data)
+            self._pose_count += 1
+            if self._pose_count % 50 == 1 or self.last_pose_step >= self.steps - 60:
+                msg = deserialize_message(data, PoseStamped)
+                k = (msg.header.stamp.sec * NS + msg.header.stamp.nanosec) // self.dt_ns
                 self.last_pose_step = max(self.last_pose_step, k)
-
-        def on_reference(msg):
-            k = self._index(msg.header.stamp)
-            if k is not None and msg.points and msg.points[0].transforms:
-                t = msg.points[0].transforms[0].translation
-                self.reference[k] = (t.x, t.y, t.z)
-
-        def on_command(msg):
-            k = self._index(msg.header.stamp)
-            if k is not None and len(msg.effort) == self.n:
-                self.command[k] = msg.effort
-
-        def on_state(msg):
-            k = self._index(msg.header.stamp)
-            if k is not None and k > 0 and len(msg.effort) == self.n:
-                self.applied[k - 1] = msg.effort     # effort applied during step k-1 -> k
-                self.measured_q[k] = msg.position
 
         def on_diag(msg):
             for status in msg.status:
-                entry = {'level': int.from_bytes(status.level, 'little')
-                         if isinstance(status.level, bytes) else int(status.level),
-                         'message': status.message,
+                level = status.level
+                level = level[0] if isinstance(level, bytes) else int(level)
+                entry = {'level': level, 'message': status.message,
                          'values': {kv.key: kv.value for kv in status.values},
                          'wall': time.monotonic()}
                 self.diagnostics[status.name] = entry
-                if status.level not in (0, b'\x00') or 'fail' in status.message:
+                if level != 0 or 'fail' in status.message:
                     self.diagnostic_log.append((status.name, entry['message']))
 
-        node.create_subscription(PoseStamped, 'platform_pose', on_pose, qos.EVENTS)
-        node.create_subscription(MultiDOFJointTrajectory, 'reference', on_reference, qos.STREAM)
-        node.create_subscription(JointState, 'joint_command', on_command, qos.CONTROL)
-        node.create_subscription(JointState, 'joint_states', on_state, qos.CONTROL)
+        node.create_subscription(PoseStamped, 'platform_pose', on_pose, qos.EVENTS, raw=True)
+        node.create_subscription(MultiDOFJointTrajectory, 'reference',
+                                 self.raw['reference'].append, qos.STREAM, raw=True)
+        node.create_subscription(JointState, 'joint_command', self.raw['command'].append,
+                                 qos.CONTROL, raw=True)
+        node.create_subscription(JointState, 'joint_states', self.raw['state'].append,
+                                 qos.CONTROL, raw=True)
         node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, qos.EVENTS)
         return node
+
+    def _decode(self):
+        """Fill the per-step arrays from the raw samples (indexed by stamp / dt)."""
+        from rclpy.serialization import deserialize_message
+        for kind, samples in self.raw.items():
+            for data in samples:
+                msg = deserialize_message(data, self.types[kind])
+                k = self._index(msg.header.stamp)
+                if k is None:
+                    continue
+                if kind == 'pose':
+                    p = msg.pose.position
+                    self.pose[k] = (p.x, p.y, p.z)
+                elif kind == 'reference':
+                    if msg.points and msg.points[0].transforms:
+                        t = msg.points[0].transforms[0].translation
+                        self.reference[k] = (t.x, t.y, t.z)
+                elif kind == 'command':
+                    if len(msg.effort) == self.n:
+                        self.command[k] = msg.effort
+                elif k > 0 and len(msg.effort) == self.n:
+                    self.applied[k - 1] = msg.effort     # applied during step k-1 -> k
+                    self.measured_q[k] = msg.position
+            samples.clear()
 
     # ------------------------------------------------------------------ run
     def start(self):
@@ -279,6 +297,7 @@ class ChainRun:
                     executor.spin_once(timeout_sec=0.05)
         finally:
             self.exit_codes = self.stop()
+            self._decode()
             executor.remove_node(node)
             node.destroy_node()
             if own_context:

@@ -80,12 +80,13 @@ class PlantSimulator:
 
     def limit(self, tau):
         """Torque the actuators really apply for a command ``tau`` (n,): non-finite -> 0,
-        saturated at the plant's limits, failed actuators 0.  Returns (applied, saturated
-        mask)."""
-        tau = np.asarray(tau, dtype=float)
-        tau = np.where(np.isfinite(tau), tau, 0.0)
+        saturated at the plant's limits, failed actuators 0.  Returns (applied, limited mask:
+        saturated or non-finite)."""
+        raw = np.asarray(tau, dtype=float)
+        finite = np.isfinite(raw)
+        tau = np.where(finite, raw, 0.0)
         applied = np.clip(tau, self.robot.torque_min, self.robot.torque_max)
-        saturated = applied != tau
+        saturated = (applied != tau) | ~finite
         applied[self.failed] = 0.0
         return applied, saturated
 
@@ -139,7 +140,8 @@ def safe_stop_torque(robot, position, velocity, damping=40.0, failed=None):
     p = np.asarray(position, dtype=float)
     wrench = robot.gravity_wrench(p) - damping * (robot.mass_matrix(p) @ velocity)
     jac_t = robot.jacobian(p).T.copy()
-    if failed is not None:
-        jac_t[:, np.asarray(failed, dtype=bool)] = 0.0
+    failed = np.zeros(robot.n, dtype=bool) if failed is None else np.asarray(failed, bool)
+    jac_t[:, failed] = 0.0
     tau = np.linalg.pinv(jac_t) @ wrench
+    tau[failed] = 0.0      # exactly: pinv leaves round-off in the zeroed columns
     return np.clip(tau, robot.torque_min, robot.torque_max)

@@ -75,10 +75,10 @@ class Task:
 def task_from_dict(data, source='<dict>'):
     """Build a :class:`Task` from a mapping (the task YAML schema); errors name the key."""
     if not isinstance(data, dict):
-        raise RobotConfigError(f'{source}: expected a mapping at the top level')
+        raise RobotConfigError(source, '<top>', 'expected a mapping')
     points = data.get('waypoints')
     if not isinstance(points, list) or not points:
-        raise RobotConfigError(f'{source}: waypoints: expected a non-empty list')
+        raise RobotConfigError(source, 'waypoints', 'expected a non-empty list')
     waypoints, dwell = [], []
     for i, item in enumerate(points):
         if isinstance(item, dict):
@@ -89,31 +89,33 @@ def task_from_dict(data, source='<dict>'):
             pos = np.asarray(pos, dtype=float)
             wait = float(wait)
         except (TypeError, ValueError):
-            raise RobotConfigError(f'{source}: waypoints[{i}]: expected position [x, y, z] and '
-                                   f'dwell s, got {item!r}') from None
+            raise RobotConfigError(source, f'waypoints[{i}]', f'expected position [x, y, z] '
+                                   f'and dwell s, got {item!r}') from None
         if pos.shape != (3,) or not np.all(np.isfinite(pos)):
-            raise RobotConfigError(f'{source}: waypoints[{i}].position: expected 3 finite '
-                                   f'numbers, got {item!r}')
+            raise RobotConfigError(source, f'waypoints[{i}].position',
+                                   f'expected 3 finite numbers, got {item!r}')
         if not np.isfinite(wait) or wait < 0.0:
-            raise RobotConfigError(f'{source}: waypoints[{i}].dwell: expected >= 0 s')
+            raise RobotConfigError(source, f'waypoints[{i}].dwell', 'expected >= 0 s')
         waypoints.append(pos)
         dwell.append(wait)
     cycles = data.get('cycles', 1)
     if not isinstance(cycles, int) or isinstance(cycles, bool) or cycles < 1:
-        raise RobotConfigError(f'{source}: cycles: expected an integer >= 1, got {cycles!r}')
+        raise RobotConfigError(source, 'cycles', f'expected an integer >= 1, got {cycles!r}')
     start = data.get('start')
     if start is not None:
         start = np.asarray(start, dtype=float)
         if start.shape != (3,) or not np.all(np.isfinite(start)):
-            raise RobotConfigError(f'{source}: start: expected 3 finite numbers')
+            raise RobotConfigError(source, 'start', 'expected 3 finite numbers')
     limits = None
     if 'limits' in data:
         lim = data['limits']
         try:
             limits = MotionLimits.of(lim['max_velocity'], lim['max_acceleration'],
                                      lim['max_jerk'])
-        except (KeyError, TypeError, TrajectoryError) as exc:
-            raise RobotConfigError(f'{source}: limits: {exc}') from None
+        except KeyError as exc:
+            raise RobotConfigError(source, 'limits', f'missing {exc}') from None
+        except (TypeError, TrajectoryError) as exc:
+            raise RobotConfigError(source, 'limits', str(exc)) from None
     return Task(np.array(waypoints), np.array(dwell), cycles, start, limits,
                 str(data.get('name', Path(source).stem)), source)
 
@@ -124,9 +126,9 @@ def load_task(path):
     try:
         data = yaml.safe_load(path.read_text())
     except OSError as exc:
-        raise RobotConfigError(f'{path}: cannot read: {exc.strerror}') from None
+        raise RobotConfigError(path, '<file>', f'cannot read: {exc.strerror}') from None
     except yaml.YAMLError as exc:
-        raise RobotConfigError(f'{path}: invalid YAML: {exc}') from None
+        raise RobotConfigError(path, '<file>', f'invalid YAML: {exc}') from None
     return task_from_dict(data, str(path))
 
 

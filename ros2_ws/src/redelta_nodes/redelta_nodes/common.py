@@ -69,6 +69,23 @@ class Diagnostics:
         self.pub.publish(array)
 
 
+class ThrottledLog:
+    """Logs at most once per ``period`` s per key.  rclpy's own throttle_duration_sec still
+    inspects the caller's frame on every call (about 0.7 ms), far too slow for a 1 kHz
+    loop, so the time check comes first here."""
+
+    def __init__(self, logger, period=1.0):
+        self.logger = logger
+        self.period = period
+        self._last = {}
+
+    def __call__(self, key, text, level='warning'):
+        now = time.monotonic()
+        if now - self._last.get(key, -1e9) >= self.period:
+            self._last[key] = now
+            getattr(self.logger, level)(text)
+
+
 class DropCounter:
     """Counts dropped messages per topic, logs a throttled warning and keeps the last reason
     for the diagnostics."""
@@ -79,12 +96,12 @@ class DropCounter:
         self.throttle = throttle
         self.counts = {}
         self.last_reason = ''
+        self.log = ThrottledLog(node.get_logger(), throttle)
 
     def drop(self, topic, reason):
         self.counts[topic] = self.counts.get(topic, 0) + 1
         self.last_reason = f'{topic}: {reason}'
-        self.node.get_logger().warning(f'dropped a message on {topic}: {reason}',
-                                       throttle_duration_sec=self.throttle)
+        self.log(topic, f'dropped a message on {topic}: {reason}')
         if self.diagnostics is not None:
             self.diagnostics.publish(WARN, f'dropped message on {topic}: {reason}',
                                      {'dropped_' + topic: self.counts[topic],

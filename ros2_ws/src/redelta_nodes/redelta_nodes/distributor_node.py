@@ -1,9 +1,11 @@
 """distributor node: task-space feedback plus feedforward, then the redundancy-resolving QP.
 
-Inputs: ``joint_states`` (measured q, qdot and the effort the plant applied), ``joint_reference``
-(q_ref, qdot_ref) and ``wrench_feedforward`` (W_ff).  For each step:
+Inputs: ``joint_states`` (measured q, qdot and the effort the plant applied), ``reference``
+(the platform p_ref, v_ref of the trajectory node; taken directly rather than through FK of
+joint_reference, which would cost a second FK per step for the same numbers) and
+``wrench_feedforward`` (W_ff of the kinematics node).  For each step:
 
-    p = FK(q), v from qdot = J v (least squares), p_ref = FK(q_ref), v_ref likewise
+    p = FK(q), v from qdot = J v (least squares, warm-started Gauss-Newton FK)
     W = W_ff + M(p) (kp (p_ref - p) + kd (v_ref - v))       N, base frame
     tau = TorqueDistributor.solve(p, W)                        N m -> ``joint_command`` (effort)
 
@@ -20,17 +22,20 @@ Status on /diagnostics: QP status, solve time p50/p99, saturation, disabled actu
 loss.
 """
 
+import time
+
 import numpy as np
 from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from redelta_core.control import ActuatorFailureDetector, StateEstimator, TaskSpaceController
 from redelta_core.distribution import DistributionStatus, TorqueDistributor
 
 from . import qos
-from .common import ERROR, OK, STEADY, WARN, Diagnostics, DropCounter, run_node
-from .conversions import JointStateReader, MessageError, read_wrench, stamp_ns
+from .common import ERROR, OK, STEADY, WARN, Diagnostics, DropCounter, ThrottledLog, run_node
+from .conversions import JointStateReader, MessageError, read_reference, read_wrench, stamp_ns
 from .parameters import ParameterSet, Spec, StartupError, load_robot_parameter, one_of
 
 WINDOW = 20000   # solve times kept for the percentiles
@@ -81,7 +86,6 @@ class DistributorNode(Node):
         except ValueError as exc:
             raise StartupError(str(exc)) from None
         self.state_estimator = StateEstimator(self.robot)
-        self.reference_estimator = StateEstimator(self.robot)
         self.controller = TaskSpaceController(self.robot, prm['kp'], prm['kd'])
         self.detector = ActuatorFailureDetector(n, prm['failure_samples'],
                                                 prm['failure_tolerance'],
@@ -90,20 +94,21 @@ class DistributorNode(Node):
         self.lockstep = prm['lockstep']
         self.diagnostics = Diagnostics(self, self.robot.name)
         self.drops = DropCounter(self, self.diagnostics)
+        self.log = ThrottledLog(self.get_logger())
         self.state_reader = JointStateReader(self.robot.joint_names,
                                              ('position', 'velocity', 'effort'))
-        self.reference_reader = JointStateReader(self.robot.joint_names,
-                                                 ('position', 'velocity'))
         self.states, self.references, self.wrenches = {}, {}, {}
         self.latest_state = None
         self.last_command = None        # (stamp ns, tau)
         self.command = JointState(name=list(self.robot.joint_names))
         self.pub = self.create_publisher(JointState, 'joint_command', qos.CONTROL)
         self.create_subscription(JointState, 'joint_states', self._on_state, qos.CONTROL)
-        self.create_subscription(JointState, 'joint_reference', self._on_reference, qos.STREAM)
+        self.create_subscription(MultiDOFJointTrajectory, 'reference', self._on_reference,
+                                 qos.STREAM)
         self.create_subscription(WrenchStamped, 'wrench_feedforward', self._on_wrench,
                                  qos.STREAM)
         self.solve_times = np.zeros(WINDOW)
+        self.compute_times = np.zeros(WINDOW)
         self.steps = 0
         self.status_counts = {s.value: 0 for s in DistributionStatus}
         self.last_result = None
@@ -165,12 +170,12 @@ class DistributorNode(Node):
 
     def _on_reference(self, msg):
         try:
-            q, qd = self.reference_reader.read(msg)
+            p, v, _ = read_reference(msg)
         except MessageError as exc:
-            self.drops.drop('joint_reference', str(exc))
+            self.drops.drop('reference', str(exc))
             return
         ns = stamp_ns(msg.header.stamp)
-        self.references[ns] = (q, qd)
+        self.references[ns] = (p, v)
         self._try(ns)
 
     def _on_wrench(self, msg):
@@ -213,20 +218,20 @@ class DistributorNode(Node):
             if self.latest_state is None:
                 return
             _, q, qd = self.latest_state
-        q_ref, qd_ref = self.references.pop(ns)
+        p_ref, v_ref = self.references.pop(ns)
         w_ff = self.wrenches.pop(ns)
-        self._compute(ns, q, qd, q_ref, qd_ref, w_ff)
+        self._compute(ns, q, qd, p_ref, v_ref, w_ff)
         # forget everything older than this step (lost or superseded samples)
         for buf in (self.states, self.references, self.wrenches):
             if len(buf) > 0 and min(buf) < ns:
                 for key in [k for k in buf if k < ns]:
                     del buf[key]
 
-    def _compute(self, ns, q, qd, q_ref, qd_ref, w_ff):
+    def _compute(self, ns, q, qd, p_ref, v_ref, w_ff):
+        started = time.perf_counter()
         try:
             state = self.state_estimator.estimate(q, qd)
-            ref = self.reference_estimator.estimate(q_ref, qd_ref)
-            wrench = self.controller.wrench(state, ref.position, ref.velocity, w_ff)
+            wrench = self.controller.wrench(state, p_ref, v_ref, w_ff)
         except (ValueError, np.linalg.LinAlgError) as exc:
             # unreachable estimate (an inconsistent measurement): hold with the feedforward
             self.drops.drop('joint_states', f'state estimate failed: {exc}')
@@ -245,9 +250,9 @@ class DistributorNode(Node):
         cmd.effort = tau.tolist()
         self.pub.publish(cmd)
         self.last_command = (ns, tau)
+        self.compute_times[(self.steps - 1) % WINDOW] = time.perf_counter() - started
         if result.status in (DistributionStatus.INFEASIBLE, DistributionStatus.INVALID_INPUT):
-            self.get_logger().warning(f'distribution {result.status.value}: {result.message}',
-                                      throttle_duration_sec=1.0)
+            self.log('distribution', f'distribution {result.status.value}: {result.message}')
 
     # ------------------------------------------------------------------ status
     def _values(self):
@@ -261,6 +266,8 @@ class DistributorNode(Node):
             'message': res.message if res else '',
             'solve_time_p50_us': f'{np.percentile(times, 50):.1f}' if k else 'nan',
             'solve_time_p99_us': f'{np.percentile(times, 99):.1f}' if k else 'nan',
+            'compute_time_p50_us': f'{np.percentile(self.compute_times[:k], 50) * 1e6:.1f}'
+            if k else 'nan',
             'saturated_steps': self.status_counts['saturated'],
             'infeasible_steps': self.status_counts['infeasible'],
             'invalid_input_steps': self.status_counts['invalid_input'],

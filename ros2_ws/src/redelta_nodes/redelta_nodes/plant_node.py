@@ -31,7 +31,7 @@ from redelta_core import UnreachableError
 from redelta_core.simulation import Friction, PlantSimulator, safe_stop_torque
 
 from . import qos
-from .common import ERROR, OK, STEADY, WARN, Diagnostics, DropCounter, run_node
+from .common import ERROR, OK, STEADY, WARN, Diagnostics, DropCounter, ThrottledLog, run_node
 from .conversions import (BASE_FRAME, JointStateReader, MessageError, ns_to_stamp, read_wrench,
                           set_vector3, stamp_ns)
 from .parameters import ParameterSet, Spec, StartupError, finite_vector, load_robot_parameter
@@ -110,6 +110,7 @@ class PlantNode(Node):
         self.lockstep = prm['lockstep']
         self.diagnostics = Diagnostics(self, robot.name)
         self.drops = DropCounter(self, self.diagnostics)
+        self.log = ThrottledLog(self.get_logger())
         self.reader = JointStateReader(robot.joint_names, ('effort',))
         self.external_force = None
         self.state_msg = JointState(name=list(robot.joint_names))
@@ -219,8 +220,8 @@ class PlantNode(Node):
         try:
             self.sim.step(tau, self.external_force)
         except (UnreachableError, np.linalg.LinAlgError) as exc:
-            self.get_logger().error(f'simulation left the workspace: {exc}; holding still',
-                                    throttle_duration_sec=1.0)
+            self.log('workspace', f'simulation left the workspace: {exc}; holding still',
+                     'error')
             self.sim.velocity[:] = 0.0
 
     def _publish_state(self):

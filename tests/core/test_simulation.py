@@ -1,0 +1,198 @@
+"""redelta_core.simulation and redelta_core.control: RK4 order, energy conservation and
+balance, plant limits, sensors, safe stop, state estimation, the closed-loop error
+dynamics and the failed-actuator detector.  Independent routes: Richardson-style error
+ratios, kinetic energy and the friction work integral, the analytic solution of
+e'' + kd e' + kp e = 0, the IK round trip."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from conftest import ROBOTS
+
+from redelta_core import load_robot
+from redelta_core.control import (ActuatorFailureDetector, StateEstimator,
+                                  TaskSpaceController, estimate_state)
+from redelta_core.simulation import Friction, PlantSimulator, safe_stop_torque
+
+P0 = np.array([0.03, -0.02, -0.775])
+V0 = np.array([0.4, -0.3, 0.2])
+
+
+@pytest.fixture(scope='module')
+def robot():
+    return load_robot(ROBOTS / '4n-3.yaml')
+
+
+@pytest.fixture(scope='module')
+def weightless(robot):
+    return replace(robot, gravity=np.zeros(3), _cache={})
+
+
+def simulate(robot, dt, duration, tau=None, **kw):
+    sim = PlantSimulator(robot, dt, P0, V0, **kw)
+    tau = np.zeros(robot.n) if tau is None else tau
+    for _ in range(int(round(duration / dt))):
+        sim.step(tau)
+    return sim
+
+
+def test_rk4_converges_with_fourth_order(robot):
+    duration = 0.05
+    ref = simulate(robot, duration / 320, duration)
+    errors = []
+    for steps in (10, 20, 40):
+        sim = simulate(robot, duration / steps, duration)
+        errors.append(np.linalg.norm(sim.position - ref.position)
+                      + duration * np.linalg.norm(sim.velocity - ref.velocity))
+    ratios = np.array(errors[:-1]) / np.array(errors[1:])
+    assert np.all(ratios > 12.0) and np.all(ratios < 20.0), (errors, ratios)
+
+
+def test_zero_torque_no_gravity_conserves_kinetic_energy(weightless):
+    sim = PlantSimulator(weightless, 1e-3, P0, V0)
+    energy0 = sim.kinetic_energy()
+    for _ in range(200):
+        sim.step(np.zeros(weightless.n))
+    assert sim.kinetic_energy() == pytest.approx(energy0, rel=1e-9)
+    assert np.linalg.norm(sim.position - P0) > 0.05      # it really moved
+
+
+def test_friction_work_balances_the_energy_loss(weightless):
+    """dT/dt = tau_f . qdot: the loss of kinetic energy equals the friction work."""
+    friction = Friction(viscous=np.array([0.5, 1.0, 0.2, 0.8]))
+    dt = 1e-4
+    sim = PlantSimulator(weightless, dt, P0, V0, friction=friction)
+    energy0 = sim.kinetic_energy()
+    def friction_power():
+        qdot = weightless.jacobian(sim.position) @ sim.velocity
+        return friction.torque(qdot) @ qdot
+
+    powers = [friction_power()]
+    for _ in range(1000):
+        sim.step(np.zeros(weightless.n))
+        powers.append(friction_power())
+    powers = np.array(powers)
+    work = dt * (np.sum(powers) - 0.5 * (powers[0] + powers[-1]))   # trapezoid rule
+    loss = sim.kinetic_energy() - energy0
+    assert loss < 0
+    assert loss == pytest.approx(work, rel=1e-4)
+
+
+def test_gravity_compensation_holds_still(robot):
+    tau = np.linalg.pinv(robot.jacobian(P0).T) @ robot.gravity_wrench(P0)
+    sim = PlantSimulator(robot, 1e-3, P0)
+    for _ in range(100):
+        sim.step(tau)
+    np.testing.assert_allclose(sim.position, P0, atol=1e-12)
+    np.testing.assert_allclose(sim.velocity, 0.0, atol=1e-10)
+
+
+def test_plant_limits_saturation_nonfinite_failures(robot):
+    sim = PlantSimulator(robot, 1e-3, P0)
+    applied, saturated = sim.limit([500.0, -500.0, np.nan, 3.0])
+    np.testing.assert_array_equal(applied, [100.0, -100.0, 0.0, 3.0])
+    np.testing.assert_array_equal(saturated, [True, True, True, False])
+    sim.set_failed([3])
+    applied = sim.step([1.0, 2.0, np.inf, 50.0])
+    np.testing.assert_array_equal(applied, [1.0, 2.0, 0.0, 0.0])
+    assert np.all(np.isfinite(sim.position))
+    np.testing.assert_array_equal(sim.measure().effort, applied)
+
+
+def test_sensors_exact_without_noise_and_seeded_with_noise(robot):
+    sim = PlantSimulator(robot, 1e-3, P0, V0)
+    m = sim.measure()
+    np.testing.assert_allclose(m.position, robot.inverse_kinematics(P0), atol=0)
+    np.testing.assert_allclose(m.velocity, robot.joint_velocities(P0, V0), atol=1e-12)
+    a = PlantSimulator(robot, 1e-3, P0, V0, position_noise=1e-4, seed=7).measure()
+    b = PlantSimulator(robot, 1e-3, P0, V0, position_noise=1e-4, seed=7).measure()
+    c = PlantSimulator(robot, 1e-3, P0, V0, position_noise=1e-4, seed=8).measure()
+    np.testing.assert_array_equal(a.position, b.position)
+    assert not np.array_equal(a.position, c.position)
+    assert 0 < np.max(np.abs(a.position - m.position)) < 1e-3
+
+
+def test_safe_stop_brings_the_platform_to_rest(robot):
+    sim = PlantSimulator(robot, 1e-3, P0, V0)
+    for _ in range(500):
+        sim.step(safe_stop_torque(robot, sim.position, sim.velocity, damping=40.0))
+    assert np.linalg.norm(sim.velocity) < 1e-6
+    assert np.linalg.norm(sim.position - P0) < 0.05
+    # with a failed actuator the remaining three still hold it
+    sim = PlantSimulator(robot, 1e-3, P0, V0)
+    sim.set_failed([1])
+    failed = np.array([False, True, False, False])
+    for _ in range(500):
+        tau = safe_stop_torque(robot, sim.position, sim.velocity, 40.0, failed)
+        assert tau[1] == 0.0
+        sim.step(tau)
+    assert np.linalg.norm(sim.velocity) < 1e-6
+
+
+def test_state_estimation_round_trip(robot):
+    rng = np.random.default_rng(3)
+    est = StateEstimator(robot)
+    p = P0.copy()
+    for _ in range(20):
+        p = p + rng.normal(0, 2e-3, 3)
+        v = rng.normal(0, 0.5, 3)
+        q = robot.inverse_kinematics(p)
+        qdot = robot.joint_velocities(p, v)
+        state = est.estimate(q, qdot)
+        np.testing.assert_allclose(state.position, p, atol=1e-12)
+        np.testing.assert_allclose(state.velocity, v, atol=1e-9)
+        ref = estimate_state(robot, q, qdot)
+        np.testing.assert_allclose(ref.position, p, atol=1e-12)
+    # a far jump falls back to the full FK and is still exact
+    far = np.array([-0.1, 0.15, -0.9])
+    np.testing.assert_allclose(est.forward_kinematics(robot.inverse_kinematics(far)), far,
+                               atol=1e-12)
+
+
+def test_closed_loop_error_follows_the_linear_dynamics(weightless):
+    """Exact model, rest reference, no gravity (so W_ff = 0 is exact everywhere):
+    e'' + kd e' + kp e = 0 from e(0) = e0, e'(0) = 0."""
+    robot = weightless
+    kp, kd = 2500.0, 75.0   # underdamped: wn = 50 rad/s, zeta = 0.75
+    ctl = TaskSpaceController(robot, kp, kd)
+    dt = 1e-4
+    e0 = np.array([1e-3, -5e-4, 2e-4])
+    sim = PlantSimulator(robot, dt, P0 - e0)
+    w_ff = np.zeros(3)
+    estimator = StateEstimator(robot)
+    times, errors = [], []
+    for k in range(1500):
+        m = sim.measure()
+        state = estimator.estimate(m.position, m.velocity)
+        times.append(k * dt)
+        errors.append(P0 - sim.position)
+        wrench = ctl.wrench(state, P0, np.zeros(3), w_ff)
+        sim.step(np.linalg.pinv(state.jacobian.T) @ wrench)
+    t = np.array(times)
+    wn, zeta = np.sqrt(kp), kd / (2 * np.sqrt(kp))
+    wd = wn * np.sqrt(1 - zeta ** 2)
+    shape = np.exp(-zeta * wn * t) * (np.cos(wd * t) + zeta * wn / wd * np.sin(wd * t))
+    expected = shape[:, None] * e0
+    # zero-order hold over dt adds a phase lag of about wn dt / 2 = 0.25 %; Coriolis terms
+    # are O(|e'|^2)
+    np.testing.assert_allclose(np.array(errors), expected, atol=5e-3 * np.linalg.norm(e0))
+    assert np.max(np.abs(expected[-1])) < 0.01 * np.max(np.abs(e0))   # it really converged
+
+
+def test_failure_detector():
+    det = ActuatorFailureDetector(3, samples=4, tolerance=0.5, min_effort=1.0)
+    cmd = np.array([10.0, 5.0, 0.1])
+    for i in range(3):
+        assert det.update(cmd, [10.0, 0.0, 0.0]).size == 0
+    # a zero-crossing (uninformative) sample does not reset the count
+    assert det.update([10.0, 0.2, 0.1], [10.0, 0.0, 0.0]).size == 0
+    np.testing.assert_array_equal(det.update(cmd, [10.0, 0.0, 0.0]), [1])
+    assert det.failed.tolist() == [False, True, False]
+    # small commands never flag; a match resets; flags are latched
+    for _ in range(10):
+        det.update([10.0, 5.0, 0.5], [4.0, 5.0, 0.0])
+        det.update([10.0, 5.0, 0.5], [10.0, 5.0, 0.0])
+    assert det.failed.tolist() == [False, True, False]
+    det.reset()
+    assert not det.failed.any()

@@ -1,0 +1,146 @@
+"""redelta_core.trajectory: ruckig limits, closed-form durations, continuity, retargeting,
+reachability and task YAML errors.  Independent routes: finite differences of the sampled
+trajectory, the closed-form time of a jerk-limited rest-to-rest move."""
+
+import numpy as np
+import pytest
+from conftest import CONFIG, ROBOTS
+
+from redelta_core import RobotConfigError, load_robot
+from redelta_core.trajectory import (MotionLimits, MotionPlan, TrajectoryError, load_task,
+                                     plan_task, task_from_dict)
+
+LIMITS = MotionLimits.of([2.0, 1.5, 1.0], [20.0, 15.0, 10.0], [600.0, 400.0, 300.0])
+
+
+@pytest.fixture(scope='module')
+def robot():
+    return load_robot(ROBOTS / '4n-3.yaml')
+
+
+@pytest.fixture(scope='module')
+def pick_and_place(robot):
+    return plan_task(robot, load_task(CONFIG / 'tasks' / 'pick_and_place.yaml'))
+
+
+def test_limits_respected_and_derivatives_consistent(pick_and_place):
+    plan = pick_and_place
+    lim = plan.limits
+    dt = 1e-4
+    t = np.arange(0.0, plan.duration, dt)
+    p, v, a = plan.sample_many(t)
+    assert np.all(np.abs(v) <= lim.max_velocity * (1 + 1e-9))
+    assert np.all(np.abs(a) <= lim.max_acceleration * (1 + 1e-9))
+    jerk = np.diff(a, axis=0) / dt
+    assert np.all(np.abs(jerk) <= lim.max_jerk * (1 + 1e-6))
+    # v and a are the derivatives of p and v (central differences, O(dt^2))
+    np.testing.assert_allclose((p[2:] - p[:-2]) / (2 * dt), v[1:-1], atol=2e-4)
+    np.testing.assert_allclose((v[2:] - v[:-2]) / (2 * dt), a[1:-1], atol=0.1)
+    # the velocity limit is reached on the 305 mm traverse (time optimality)
+    assert np.max(np.abs(v[:, 0])) == pytest.approx(lim.max_velocity[0], rel=1e-9)
+
+
+def test_waypoints_reached_at_rest(pick_and_place, robot):
+    task = load_task(CONFIG / 'tasks' / 'pick_and_place.yaml')
+    moves = [s for s in pick_and_place.segments if s.trajectory is not None]
+    assert len(moves) == task.cycles * len(task.waypoints)
+    for seg in moves:
+        p, v, a = pick_and_place.sample(seg.end)
+        np.testing.assert_allclose(p, seg.position, atol=1e-12)
+        np.testing.assert_allclose(v, 0.0, atol=1e-9)
+        np.testing.assert_allclose(a, 0.0, atol=1e-6)
+    assert len(pick_and_place.cycle_ends) == task.cycles
+    periods = np.diff([0.0] + pick_and_place.cycle_ends)
+    np.testing.assert_allclose(periods, periods[0], rtol=1e-12)
+
+
+@pytest.mark.parametrize('distance', [0.305, 0.02])
+def test_duration_matches_closed_form(robot, distance):
+    """Rest-to-rest along x only: with the velocity limit reached T = D/v + v/a + a/j;
+    for a short move, T follows the jerk-limited closed form of the symmetric profile."""
+    vmax, amax, jmax = 2.0, 20.0, 600.0
+    limits = MotionLimits.of(vmax, amax, jmax)
+    start = np.array([-0.15, 0.0, -0.775])
+    plan = MotionPlan(robot, limits, start)
+    seg = plan.append_move(start + [distance, 0.0, 0.0])
+    # distance needed to reach vmax: accelerate with a trapezoidal jerk profile
+    d_vmax = vmax * (vmax / amax + amax / jmax)
+    if distance >= d_vmax:
+        expected = distance / vmax + vmax / amax + amax / jmax
+    else:
+        # peak velocity below vmax; acceleration may or may not saturate
+        t_j = amax / jmax
+        d_amax = amax * t_j ** 2 * 2     # distance when a reaches amax exactly, no cruise
+        if distance <= d_amax:
+            expected = 4 * (distance / (2 * jmax)) ** (1 / 3)
+        else:
+            # solve d = a t_j^2 + ... : symmetric profile with constant-acceleration phase T_a
+            # d = amax (t_j + T_a)(2 t_j + T_a) => quadratic in T_a
+            c = distance / amax
+            t_a = (-3 * t_j + np.sqrt(t_j ** 2 + 4 * c)) / 2
+            expected = 4 * t_j + 2 * t_a
+    assert seg.duration == pytest.approx(expected, rel=1e-6)
+
+
+def test_retarget_is_continuous_and_reaches_goal(robot):
+    plan = MotionPlan(robot, LIMITS, np.array([-0.1, 0.0, -0.775]))
+    plan.append_move([0.1, 0.0, -0.775])
+    t_switch = 0.12
+    before = plan.sample(t_switch)
+    goal = np.array([0.0, 0.1, -0.8])
+    seg = plan.retarget(t_switch, goal)
+    after = plan.sample(t_switch + 1e-12)
+    for x, y in zip(before, after):
+        np.testing.assert_allclose(x, y, atol=1e-6)
+    p_end, v_end, _ = plan.sample(seg.end)
+    np.testing.assert_allclose(p_end, goal, atol=1e-12)
+    np.testing.assert_allclose(v_end, 0.0, atol=1e-9)
+    # samples before the switch are unchanged
+    p_early, _, _ = plan.sample(0.05)
+    fresh = MotionPlan(robot, LIMITS, np.array([-0.1, 0.0, -0.775]))
+    fresh.append_move([0.1, 0.0, -0.775])
+    np.testing.assert_allclose(p_early, fresh.sample(0.05)[0], atol=1e-15)
+
+
+@pytest.mark.parametrize('goal, why', [([0.0, 0.0, -2.0], 'not reachable'),
+                                       ([2.0, 0.0, -0.775], 'not reachable'),
+                                       ([np.nan, 0.0, -0.8], 'finite'),
+                                       ([0.0, 0.0], 'finite')])
+def test_bad_goal_rejected_and_plan_unchanged(robot, goal, why):
+    plan = MotionPlan(robot, LIMITS, np.array([-0.1, 0.0, -0.775]))
+    plan.append_move([0.1, 0.0, -0.775])
+    duration = plan.duration
+    with pytest.raises(TrajectoryError, match=why):
+        plan.retarget(0.1, goal)
+    assert plan.duration == duration
+    np.testing.assert_allclose(plan.sample(duration)[0], [0.1, 0.0, -0.775])
+
+
+def test_margin_rejects_points_near_the_boundary(robot):
+    grid = robot.workspace_grid(spacing=0.05)
+    near = grid[~robot.reachable(grid, 0.3)]
+    assert near.shape[0] > 0
+    edge = near[0]
+    assert robot.reachable(edge)
+    plan = MotionPlan(robot, LIMITS, np.array([0.0, 0.0, -0.775]), margin=0.3)
+    with pytest.raises(TrajectoryError, match='margin|reachable'):
+        plan.append_move(edge)
+
+
+@pytest.mark.parametrize('data, key', [
+    ({'waypoints': []}, 'waypoints'),
+    ({'waypoints': [{'position': [0, 0]}]}, r'waypoints\[0\].position'),
+    ({'waypoints': [{'position': [0, 0, -0.8], 'dwell': -1}]}, r'waypoints\[0\].dwell'),
+    ({'waypoints': [[0, 0, -0.8]], 'cycles': 0}, 'cycles'),
+    ({'waypoints': [[0, 0, -0.8]], 'limits': {'max_velocity': 1}}, 'limits'),
+    ({'waypoints': [[0, 0, -0.8]], 'limits': {'max_velocity': -1, 'max_acceleration': 1,
+                                              'max_jerk': 1}}, 'max_velocity'),
+])
+def test_task_errors_name_the_key(data, key):
+    with pytest.raises(RobotConfigError, match=key):
+        task_from_dict(data, 'bad.yaml')
+
+
+def test_missing_task_file_is_named(tmp_path):
+    with pytest.raises(RobotConfigError, match='nope.yaml'):
+        load_task(tmp_path / 'nope.yaml')
