@@ -72,9 +72,9 @@ def replay_qos(offered, depth):
     reliability = ReliabilityPolicy.RELIABLE
     durability = DurabilityPolicy.VOLATILE
     if offered:
-        if all(int(q.reliability) == int(ReliabilityPolicy.BEST_EFFORT) for q in offered):
+        if all(q.reliability.value == int(ReliabilityPolicy.BEST_EFFORT) for q in offered):
             reliability = ReliabilityPolicy.BEST_EFFORT
-        if all(int(q.durability) == int(DurabilityPolicy.TRANSIENT_LOCAL) for q in offered):
+        if all(q.durability.value == int(DurabilityPolicy.TRANSIENT_LOCAL) for q in offered):
             durability = DurabilityPolicy.TRANSIENT_LOCAL
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=reliability,
                       durability=durability, liveliness=LivelinessPolicy.AUTOMATIC,

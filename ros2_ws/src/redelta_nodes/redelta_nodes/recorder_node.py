@@ -27,6 +27,7 @@ import time
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 from rclpy.exceptions import ParameterException
+from rclpy.clock import Clock, ClockType
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -58,7 +59,7 @@ class RecorderNode(Node):
     """Raw-subscribing bag recorder (see module docstring)."""
 
     def __init__(self):
-        super().__init__('recorder')
+        super().__init__('recorder', namespace='delta')
         self._declare()
         p = {name: parameter_value(self, name) for name in (
             'output', 'storage', 'topics', 'scope', 'include_topics', 'exclude_topics',
@@ -78,8 +79,10 @@ class RecorderNode(Node):
             if self.use_sim_time:
                 # First subscription of the node: handled before the others in every wake-up.
                 self._subscribe(CLOCK_TOPIC, 'rosgraph_msgs/msg/Clock', clock=True)
-            self.create_timer(p['discovery_period'], self.discover)
-            self.create_timer(p['flush_period'], self.bag.flush)
+            # wall-clock timers: under use_sim_time the node clock stands still until /clock
+            steady = Clock(clock_type=ClockType.STEADY_TIME)
+            self.create_timer(p['discovery_period'], self.discover, clock=steady)
+            self.create_timer(p['flush_period'], self.bag.flush, clock=steady)
             self.discover()
         except BaseException:
             self.bag.abort()   # a recorder that failed at start leaves nothing behind
@@ -153,6 +156,8 @@ class RecorderNode(Node):
         for topic, types in self.get_topic_names_and_types():
             if topic in self._handles or not self.wanted(topic):
                 continue
+            if not self.count_publishers(topic):
+                continue   # subscribe once a publisher exists, with QoS matching its offer
             if len(types) != 1:
                 self._warn_once(topic, f'topic {topic} has several types {types}; not recorded')
                 continue

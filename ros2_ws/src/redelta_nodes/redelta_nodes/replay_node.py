@@ -30,6 +30,7 @@ import time
 
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
+from rclpy.clock import Clock as RosClock, ClockType
 from rclpy.duration import Duration
 from rclpy.exceptions import ParameterException
 from rclpy.executors import SingleThreadedExecutor
@@ -65,7 +66,7 @@ class ReplayNode(Node):
     """Bag replay (see module docstring)."""
 
     def __init__(self):
-        super().__init__('replay')
+        super().__init__('replay', namespace='delta')
         self._declare()
         p = {name: parameter_value(self, name) for name in (
             'bag', 'rate', 'start_offset', 'loop', 'topics', 'remap', 'queue_depth',
@@ -132,7 +133,9 @@ class ReplayNode(Node):
         self.latest_clock = None
         self._clock_sub = None
         if self.use_sim_time:
-            self.create_timer(0.05, self._sim_poll)
+            # wall-clock timer: the node clock stands still until /clock arrives
+            self.create_timer(0.05, self._sim_poll,
+                              clock=RosClock(clock_type=ClockType.STEADY_TIME))
         else:
             self._thread = threading.Thread(target=self._wall_playback, daemon=True)
             self._thread.start()

@@ -1,0 +1,113 @@
+"""Record a lockstep run with the recorder, replay its reference into a fresh kinematics +
+distributor + plant chain (no trajectory node): the joint commands are identical.
+
+Both runs are observed by the ChainRun monitor (commands indexed by their stamp); the bag's own
+joint_command messages are compared too, so the recording is checked against what the chain
+really published.
+"""
+
+import numpy as np
+import pytest
+import rclpy
+from rclpy.serialization import deserialize_message
+from rosbags.rosbag2 import Reader
+from sensor_msgs.msg import JointState
+
+from redelta_bringup.chain import ChainRun, NodeSpec, chain_specs
+from redelta_core import load_robot
+from ros_support import REPO, NodeProcess, spin_until
+
+CONFIG = REPO / 'config'
+ROBOT = CONFIG / 'robots' / '4n-3.yaml'
+TASK = CONFIG / 'tasks' / 'pick_and_place.yaml'
+STEPS = 600          # 0.6 s of simulated time at 1 kHz
+NS = 1_000_000_000
+
+
+def node_process(spec, tmp_path, label):
+    """A ChainRun NodeSpec started as a tests/ros_support NodeProcess."""
+    ros_args = spec.command()[2:]          # after '<exe> --ros-args'
+    return NodeProcess(spec.package, spec.executable, ros_args=ros_args, log_dir=tmp_path,
+                       label=label).start()
+
+
+@pytest.fixture
+def rclpy_context():
+    rclpy.init()
+    yield
+    rclpy.try_shutdown()
+
+
+def recorded_run(tmp_path, label, upstream, plant, n):
+    """Start the recorder and ``upstream`` specs, wait until the recorder subscribed to
+    reference and joint_command (nothing moves before the plant publishes /clock), then run
+    the plant for STEPS steps with ChainRun; stop everything.  Returns (ChainRun, bag path)."""
+    bag = tmp_path / f'{label}_bag'
+    recorder = NodeSpec('recorder', CONFIG / 'nodes' / 'recorder.yaml',
+                        {'output': str(bag), 'use_sim_time': True, 'discovery_period': 0.1})
+    logs = tmp_path / label
+    logs.mkdir()
+    waiting = [node_process(recorder, logs, 'recorder')]
+    try:
+        for spec in upstream:
+            waiting.append(node_process(spec, logs, spec.executable))
+        probe = rclpy.create_node('probe')
+        try:
+            spin_until(probe, lambda: all(f'recording /delta/{t} ' in waiting[0].output()
+                                          for t in ('reference', 'joint_command')),
+                       30.0, 'recorder subscribed to reference and joint_command', waiting)
+        finally:
+            probe.destroy_node()
+        run = ChainRun([plant], n, STEPS, logs).run(timeout=120)
+    finally:
+        codes = {p.label: p.stop() for p in reversed(waiting)}
+    assert codes['recorder'] == 0, waiting[0].output()
+    assert all(code == 0 for code in codes.values()), codes
+    return run, bag
+
+
+def commands_by_step(bag, n):
+    """joint_command efforts of the bag, row k = the command stamped at step k (NaN if none);
+    each step must have exactly one."""
+    commands = np.full((STEPS, n), np.nan)
+    with Reader(bag) as reader:
+        connections = [c for c in reader.connections if c.topic == '/delta/joint_command']
+        for _, _, data in reader.messages(connections):
+            msg = deserialize_message(bytes(data), JointState)
+            k = (msg.header.stamp.sec * NS + msg.header.stamp.nanosec) // 1_000_000
+            if k < STEPS:
+                assert np.all(np.isnan(commands[k])), f'two commands for step {k}'
+                commands[k] = msg.effort
+    missing = np.flatnonzero(~np.all(np.isfinite(commands), axis=1))
+    assert missing.size == 0, f'{bag}: no joint_command at steps {missing}'
+    return commands
+
+
+def test_replayed_reference_reproduces_joint_commands(tmp_path, rclpy_context):
+    robot = load_robot(ROBOT)
+    specs = {s.executable: s for s in chain_specs(CONFIG, str(ROBOT), str(TASK), cycles=1)}
+    # 1. the recorded lockstep run
+    first, bag = recorded_run(tmp_path, 'recorded', [specs[name] for name in (
+        'trajectory', 'kinematics', 'distributor')], specs['plant'], robot.n)
+    with Reader(bag) as reader:
+        assert {'/delta/reference', '/delta/joint_command', '/clock'} <= \
+            {c.topic for c in reader.connections}
+    recorded = commands_by_step(bag, robot.n)
+    # the monitor of ChainRun (which may drop samples under load) agrees where it has them
+    seen = np.all(np.isfinite(first.command[:STEPS]), axis=1)
+    np.testing.assert_array_equal(first.command[:STEPS][seen], recorded[seen])
+
+    # 2. a fresh chain without the trajectory node: replay feeds the recorded reference
+    replay = NodeSpec('replay', CONFIG / 'nodes' / 'replay.yaml',
+                      {'bag': str(bag), 'use_sim_time': True, 'topics': ['/delta/reference'],
+                       'exit_at_end': False})
+    second, bag2 = recorded_run(tmp_path, 'replayed', [replay, specs['kinematics'],
+                                                       specs['distributor']],
+                                specs['plant'], robot.n)
+    replayed = commands_by_step(bag2, robot.n)
+    # bit-identical torques at every step (not approximately equal)
+    np.testing.assert_array_equal(replayed, recorded)
+    both = np.all(np.isfinite(first.pose[:STEPS]), axis=1) & \
+        np.all(np.isfinite(second.pose[:STEPS]), axis=1)
+    assert both.sum() > STEPS // 2
+    np.testing.assert_array_equal(second.pose[:STEPS][both], first.pose[:STEPS][both])
