@@ -102,16 +102,21 @@ def _zonotope_facets(jac, lower, upper, bias):
     return normals, spread, offset, valid
 
 
-def _optimal(jac, lower, upper, bias, dirs):
+def _optimal(jac, lower, upper, bias, dirs, isotropic=False):
     normals, spread, offset, valid = _zonotope_facets(jac, lower, upper, bias)
     along = np.einsum('kpj,mj->kpm', normals, dirs)                    # n . d
     numerator = spread[..., None] - np.sign(along) * offset[..., None]
     with np.errstate(divide='ignore', invalid='ignore'):
         ratio = np.where(np.abs(along) > 1e-15, numerator / np.abs(along), np.inf)
     lam = np.min(ratio, axis=1)                                        # (k, m)
-    inside = np.all(~valid | (spread - np.abs(offset) >= -1e-12 * spread), axis=1)
+    slack = np.where(valid, spread - np.abs(offset), np.inf)
+    inside = np.all(slack >= -1e-12 * spread, axis=1)
     lam = np.where(inside[:, None], np.maximum(lam, 0.0), 0.0)
-    return np.where(np.isfinite(lam), lam, np.nan)
+    lam = np.where(np.isfinite(lam), lam, np.nan)
+    if not isotropic:
+        return lam
+    dist = np.maximum(np.min(slack, axis=1), 0.0)
+    return lam, np.where(np.isfinite(dist), dist, np.nan)
 
 
 def _min_norm_map(jac):
@@ -120,18 +125,25 @@ def _min_norm_map(jac):
     return np.einsum('kni,kij->knj', jac, np.linalg.inv(gram))
 
 
-def _scaling(jac, lower, upper, bias, dirs):
+def _scaling(jac, lower, upper, bias, dirs, isotropic=False):
     amap = _min_norm_map(jac)
     tau_dir = np.einsum('knj,mj->knm', amap, dirs)                     # (k, n, m)
-    tau_bias = np.einsum('knj,kj->kn', amap, bias)[..., None]          # (k, n, 1)
+    tau_bias = np.einsum('knj,kj->kn', amap, bias)                     # (k, n)
     with np.errstate(divide='ignore', invalid='ignore'):
-        up = (upper[None, :, None] - tau_bias) / tau_dir
-        down = (lower[None, :, None] - tau_bias) / tau_dir
+        up = (upper[None, :, None] - tau_bias[..., None]) / tau_dir
+        down = (lower[None, :, None] - tau_bias[..., None]) / tau_dir
         ratio = np.where(tau_dir > 0.0, up, np.where(tau_dir < 0.0, down, np.inf))
     lam = np.min(ratio, axis=1)
-    inside = np.all((tau_bias[..., 0] <= upper) & (tau_bias[..., 0] >= lower), axis=1)
+    inside = np.all((tau_bias <= upper) & (tau_bias >= lower), axis=1)
     lam = np.where(inside[:, None], np.maximum(lam, 0.0), 0.0)
-    return np.where(np.isfinite(lam), lam, np.nan)
+    lam = np.where(np.isfinite(lam), lam, np.nan)
+    if not isotropic:
+        return lam
+    row_len = np.linalg.norm(amap, axis=2)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        slack = np.minimum(upper - tau_bias, tau_bias - lower) / row_len
+    dist = np.maximum(np.min(np.where(row_len > 0.0, slack, np.inf), axis=1), 0.0)
+    return lam, np.where(np.isfinite(dist), dist, np.nan)
 
 
 def force_capability(robot, points, directions, method='optimal', gravity=False, chunk=20000):
@@ -159,28 +171,30 @@ def isotropic_force(robot, points, method='optimal', gravity=False, chunk=20000)
     """The force (N) the robot can exert in every direction at once: min over all unit d.
 
     Exact closed form: the distance from the bias b to the boundary of the feasible force set.
-    'optimal': Z is the zonotope, distance = min over facet normals of s - |n . (b - c)|.
-    'scaling': the feasible set of the scaling method is {F : tau_min <= A F <= tau_max},
-    A = J (J^T J)^-1, so the distance is min_i min(tau_max,i - A_i b, A_i b - tau_min,i) / |A_i|.
+    'optimal': Z is the zonotope, distance = min over facet normals of s - |n . (b - c)|
+    (unit normals).  'scaling': the feasible set of the scaling method is
+    {F : tau_min <= A F <= tau_max}, A = J (J^T J)^-1, so the distance is
+    min_i min(tau_max,i - A_i b, A_i b - tau_min,i) / |A_i|.
     points (k, 3) -> (k,), (3,) -> (); NaN unreachable, 0 if b is not realisable.
     """
+    _, iso = capability_profile(robot, points, np.eye(3), method, gravity, chunk)
+    return iso
+
+
+def capability_profile(robot, points, directions, method='optimal', gravity=False,
+                       chunk=20000):
+    """:func:`force_capability` and :func:`isotropic_force` in one pass (shared Jacobians
+    and facets): returns (forces (k, m), isotropic (k,)) N, conventions as there."""
     _check_method(method)
     pts, single = _points(points)
+    dirs = unit_directions(directions)
     lower = np.asarray(robot.torque_min, dtype=float)
     upper = np.asarray(robot.torque_max, dtype=float)
-    out = np.full(pts.shape[0], np.nan)
+    forces = np.full((pts.shape[0], dirs.shape[0]), np.nan)
+    iso = np.full(pts.shape[0], np.nan)
+    kernel = _optimal if method == 'optimal' else _scaling
     for rows, jac, bias in _chunks(robot, pts, gravity, chunk):
-        if method == 'optimal':
-            _, spread, offset, valid = _zonotope_facets(jac, lower, upper, bias)
-            slack = np.where(valid, spread - np.abs(offset), np.inf)
-            dist = np.min(slack, axis=1)
-        else:
-            amap = _min_norm_map(jac)
-            tau_bias = np.einsum('knj,kj->kn', amap, bias)
-            row_len = np.linalg.norm(amap, axis=2)
-            with np.errstate(divide='ignore', invalid='ignore'):
-                slack = np.minimum(upper - tau_bias, tau_bias - lower) / row_len
-            dist = np.min(np.where(row_len > 0.0, slack, np.inf), axis=1)
-        dist = np.maximum(dist, 0.0)
-        out[rows] = np.where(np.isfinite(dist), dist, np.nan)
-    return out[0] if single else out
+        forces[rows], iso[rows] = kernel(jac, lower, upper, bias, dirs, isotropic=True)
+    if single:
+        return forces[0], iso[0]
+    return forces, iso

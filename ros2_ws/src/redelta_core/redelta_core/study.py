@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .capability import force_capability, isotropic_force
+from .capability import capability_profile
 from .config import load_robot
 from .distribution import DistributionStatus, TorqueDistributor
 
@@ -119,8 +119,8 @@ def capability_panels(robot, points, method, gravity=False, margin=0.0):
     """Per point: the six directional capabilities (k, 6) and the panels x, y, z (min over
     the +- pair) and isotropic, as a dict of (k,) arrays (N; NaN where not reachable with
     ``margin``)."""
-    forces = force_capability(robot, points, DIRECTIONS, method=method, gravity=gravity)
-    iso = isotropic_force(robot, points, method=method, gravity=gravity)
+    forces, iso = capability_profile(robot, points, DIRECTIONS, method=method,
+                                     gravity=gravity)
     if margin > 0.0:
         outside = ~robot.reachable(points, margin)
         forces[outside] = np.nan
@@ -192,9 +192,9 @@ def run_capability_study(paths, output='output/capability', plane_z=-0.775, spac
         bar.step(robot.name)
         maps[robot.name] = {method: capability_panels(robot, plane, method, gravity, margin)[1]
                             for method in methods}
-        np.savez_compressed(output / f'force_map_{robot.name}.npz', points=plane, xs=xs,
-                            ys=ys, **{f'{method}_{panel}': maps[robot.name][method][panel]
-                                      for method in methods for panel in PANELS})
+        np.savez(output / f'force_map_{robot.name}.npz', points=plane, xs=xs, ys=ys,
+                 **{f'{method}_{panel}': maps[robot.name][method][panel]
+                    for method in methods for panel in PANELS})
         bar.step(robot.name)
     summary = {
         'robots': [{'name': r.name, 'n': r.n, 'source': str(r.source)} for r in robots],
@@ -283,10 +283,12 @@ def _plot_force_maps(output, robots, xs, ys, maps, methods, plane_z):
     extent = [xs[0], xs[-1], ys[0], ys[-1]]
     for robot in robots:
         fig, axes = plt.subplots(len(methods), len(PANELS), squeeze=False,
-                                 figsize=(3.2 * len(PANELS), 3.0 * len(methods)),
-                                 constrained_layout=True)
-        for row, method in enumerate(methods):
-            for col, panel in enumerate(PANELS):
+                                 figsize=(3.2 * len(PANELS), 0.6 + 3.0 * len(methods)))
+        # A fixed layout (no constrained layout: it costs ~1 s per figure here).
+        fig.subplots_adjust(left=0.05, right=0.97, bottom=0.08, top=0.88, wspace=0.35,
+                            hspace=0.35)
+        for col, panel in enumerate(PANELS):
+            for row, method in enumerate(methods):
                 ax = axes[row, col]
                 image = maps[robot.name][method][panel].reshape(len(ys), len(xs))
                 im = ax.imshow(image, origin='lower', extent=extent, vmin=0.0,
@@ -296,9 +298,9 @@ def _plot_force_maps(output, robots, xs, ys, maps, methods, plane_z):
                 ax.set_xlabel('x (m)', fontsize=8)
                 ax.set_ylabel('y (m)', fontsize=8)
                 ax.tick_params(labelsize=7)
-                fig.colorbar(im, ax=ax, shrink=0.8, label='N')
+            fig.colorbar(im, ax=list(axes[:, col]), shrink=0.9, label='N', pad=0.03)
         fig.suptitle(f'{robot.name}: force capability on z = {plane_z:g} m (colour scale '
-                     f'common to all robots)', fontsize=10)
+                     f'per panel common to all robots)', fontsize=10)
         fig.savefig(output / f'force_map_{robot.name}.png', dpi=80)
         plt.close(fig)
 
