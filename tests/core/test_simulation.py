@@ -64,6 +64,7 @@ def test_friction_work_balances_the_energy_loss(weightless):
     dt = 1e-4
     sim = PlantSimulator(weightless, dt, P0, V0, friction=friction)
     energy0 = sim.kinetic_energy()
+
     def friction_power():
         qdot = weightless.jacobian(sim.position) @ sim.velocity
         return friction.torque(qdot) @ qdot

@@ -1,0 +1,184 @@
+"""distributor node alone: the task-space law and the energy-optimal split checked against a
+closed form, malformed inputs, runtime parameters (method, weighting, gains,
+disabled_actuators) with rejection reasons, and the failed-actuator detector."""
+
+import numpy as np
+import pytest
+from node_support import (CONFIG, DiagnosticsCollector, ros_node, set_parameters,  # noqa: F401
+                          start_node, values)
+from ros_support import spin_until
+
+from redelta_core import load_robot
+
+ROBOT = load_robot(CONFIG / 'robots' / '4n-3.yaml')
+P_REF = np.array([0.02, -0.01, -0.78])
+KP, KD = 15000.0, 250.0
+NS = 1_000_000
+
+
+def stamp(msg, step):
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(step * NS, 1_000_000_000)
+    return msg
+
+
+@pytest.fixture(scope='module')
+def chain(ros_node, tmp_path_factory):
+    from geometry_msgs.msg import WrenchStamped
+    from sensor_msgs.msg import JointState
+    from trajectory_msgs.msg import MultiDOFJointTrajectory
+    from redelta_nodes import qos
+    commands = []
+    ros_node.create_subscription(JointState, 'joint_command', commands.append, qos.CONTROL)
+    pubs = {'state': ros_node.create_publisher(JointState, 'joint_states', qos.CONTROL),
+            'reference': ros_node.create_publisher(MultiDOFJointTrajectory, 'reference',
+                                                   qos.STREAM),
+            'wrench': ros_node.create_publisher(WrenchStamped, 'wrench_feedforward',
+                                                qos.STREAM)}
+    diags = DiagnosticsCollector(ros_node)
+    proc = start_node('distributor', tmp_path_factory.mktemp('distributor'))
+    for name, pub in pubs.items():
+        spin_until(ros_node, lambda: pub.get_subscription_count() > 0, 20.0,
+                   f'distributor subscribed to {name}', [proc])
+    yield {'commands': commands, 'pubs': pubs, 'diags': diags, 'proc': proc, 'step': [0]}
+    assert proc.stop() == 0, proc.output()
+
+
+def send_step(ros_node, chain, p, v, effort=None, w_ff=None, wait=True):
+    """One lockstep step: reference P_REF at rest, feedforward, measured state at (p, v)."""
+    from geometry_msgs.msg import WrenchStamped
+    from sensor_msgs.msg import JointState
+    from redelta_nodes.conversions import fill_reference, make_reference
+    chain['step'][0] += 1
+    k = chain['step'][0]
+    w_ff = ROBOT.gravity_wrench(P_REF) if w_ff is None else w_ff
+    ref = fill_reference(make_reference(), k * NS, P_REF, np.zeros(3), np.zeros(3))
+    wrench = stamp(WrenchStamped(), k)
+    wrench.wrench.force.x, wrench.wrench.force.y, wrench.wrench.force.z = map(float, w_ff)
+    q = ROBOT.inverse_kinematics(p)
+    state = stamp(JointState(name=list(ROBOT.joint_names), position=q.tolist(),
+                             velocity=ROBOT.joint_velocities(p, v).tolist(),
+                             effort=[0.0] * ROBOT.n if effort is None else list(effort)), k)
+    n0 = len(chain['commands'])
+    chain['pubs']['reference'].publish(ref)
+    chain['pubs']['wrench'].publish(wrench)
+    chain['pubs']['state'].publish(state)
+    if wait:
+        spin_until(ros_node, lambda: len(chain['commands']) > n0, 10.0, f'command {k}',
+                   [chain['proc']])
+        cmd = chain['commands'][-1]
+        assert cmd.header.stamp.sec * 10**9 + cmd.header.stamp.nanosec == k * NS
+        assert list(cmd.name) == list(ROBOT.joint_names)
+        return np.array(cmd.effort), w_ff
+    return None, w_ff
+
+
+def expected_wrench(p, v, w_ff):
+    return w_ff + ROBOT.mass_matrix(p) @ (KP * (P_REF - p) + KD * (0.0 - v))
+
+
+def test_feedback_and_energy_optimal_split(ros_node, chain):
+    p = P_REF + np.array([3e-4, -2e-4, 1e-4])
+    v = np.array([0.01, 0.02, -0.03])
+    tau, w_ff = send_step(ros_node, chain, p, v)
+    wrench = expected_wrench(p, v, w_ff)
+    jac = ROBOT.jacobian(p)
+    np.testing.assert_allclose(jac.T @ tau, wrench, atol=1e-6)
+    # energy weighting, no bound active: tau = H^-1 J (J^T H^-1 J)^-1 W (Lagrange)
+    h_inv = ROBOT.torque_constant ** 2 / ROBOT.winding_resistance
+    closed = h_inv * (jac @ np.linalg.solve(jac.T @ (h_inv[:, None] * jac), wrench))
+    np.testing.assert_allclose(tau, closed, atol=1e-6)
+    assert np.all(np.abs(tau) <= ROBOT.torque_max)
+
+
+@pytest.mark.parametrize('field, reason', [('length', 'expected 4 values'),
+                                           ('nan', 'non-finite'),
+                                           ('unknown', 'unknown joint'),
+                                           ('missing', 'missing or repeated')])
+def test_malformed_state_dropped(ros_node, chain, field, reason):
+    from sensor_msgs.msg import JointState
+    msg = JointState(name=list(ROBOT.joint_names), position=[0.1] * 4, velocity=[0.0] * 4,
+                     effort=[0.0] * 4)
+    if field == 'length':
+        msg.velocity = [0.0] * 3
+    elif field == 'nan':
+        msg.position = [0.1, float('nan'), 0.1, 0.1]
+    elif field == 'unknown':
+        msg.name = ['arm_1_joint', 'arm_2_joint', 'arm_3_joint', 'elbow']
+    else:
+        msg.name, msg.position, msg.velocity, msg.effort = (
+            msg.name[:3], [0.1] * 3, [0.0] * 3, [0.0] * 3)
+    chain['pubs']['state'].publish(stamp(msg, 10**6))
+    spin_until(ros_node, lambda: chain['diags'].find('distributor', reason), 10.0,
+               f'diagnostic {reason!r}', [chain['proc']])
+    assert chain['proc'].alive()
+
+
+def test_malformed_reference_and_wrench_dropped(ros_node, chain):
+    from geometry_msgs.msg import WrenchStamped
+    from redelta_nodes.conversions import fill_reference, make_reference
+    ref = fill_reference(make_reference(), 10**9, P_REF, np.zeros(3), np.zeros(3))
+    ref.points = ref.points * 2
+    chain['pubs']['reference'].publish(ref)
+    spin_until(ros_node, lambda: chain['diags'].find('distributor', 'expected exactly 1 point'),
+               10.0, 'reference drop', [chain['proc']])
+    w = WrenchStamped()
+    w.wrench.force.z = float('inf')
+    chain['pubs']['wrench'].publish(w)
+    spin_until(ros_node, lambda: chain['diags'].find('distributor', 'wrench.force'),
+               10.0, 'wrench drop', [chain['proc']])
+    # the node still computes the next step
+    tau, _ = send_step(ros_node, chain, P_REF, np.zeros(3))
+    assert np.all(np.isfinite(tau))
+
+
+def test_runtime_parameters(ros_node, chain):
+    from rclpy.parameter import Parameter
+    procs = [chain['proc']]
+    arr = Parameter.Type.INTEGER_ARRAY
+    for param, why in [(Parameter('method', value='bogus'), "expected one of ['qp', 'pinv']"),
+                       (Parameter('weighting', value='heavy'), 'expected one of'),
+                       (Parameter('disabled_actuators', arr, [5]), 'outside 0..3'),
+                       (Parameter('disabled_actuators', arr, [0, 1]), 'fewer than 3'),
+                       (Parameter('kp', value=-1.0), ''),
+                       (Parameter('robot', value='x'), 'read-only')]:
+        result = set_parameters(ros_node, '/delta/distributor', [param], processes=procs)[0]
+        assert not result.successful, param.name
+        assert why in result.reason, result.reason
+    # a valid change takes effect on the next step
+    result = set_parameters(ros_node, '/delta/distributor',
+                            [Parameter('disabled_actuators', arr, [1])], processes=procs)[0]
+    assert result.successful, result.reason
+    p = P_REF + np.array([1e-4, 0.0, 0.0])
+    tau, w_ff = send_step(ros_node, chain, p, np.zeros(3))
+    assert tau[1] == 0.0
+    np.testing.assert_allclose(ROBOT.jacobian(p).T @ tau,
+                               expected_wrench(p, np.zeros(3), w_ff), atol=1e-6)
+    result = set_parameters(ros_node, '/delta/distributor',
+                            [Parameter('method', value='pinv'),
+                             Parameter('disabled_actuators', arr, [])], processes=procs)[0]
+    assert result.successful, result.reason
+    tau, w_ff = send_step(ros_node, chain, p, np.zeros(3))
+    jac = ROBOT.jacobian(p)
+    np.testing.assert_allclose(tau, np.linalg.pinv(jac.T) @ expected_wrench(p, np.zeros(3),
+                                                                             w_ff), atol=1e-6)
+    result = set_parameters(ros_node, '/delta/distributor',
+                            [Parameter('method', value='qp')], processes=procs)[0]
+    assert result.successful
+
+
+def test_failed_actuator_detected_and_redistributed(ros_node, chain):
+    p = P_REF.copy()
+    tau, _ = send_step(ros_node, chain, p, np.zeros(3))
+    for _ in range(12):
+        effort = tau.copy()
+        effort[2] = 0.0                       # actuator 2 produces nothing
+        tau, w_ff = send_step(ros_node, chain, p, np.zeros(3), effort=effort)
+    spin_until(ros_node, lambda: chain['diags'].find('distributor', 'actuator(s) [2] failed'),
+               10.0, 'failure diagnostic', [chain['proc']])
+    assert tau[2] == 0.0
+    np.testing.assert_allclose(ROBOT.jacobian(p).T @ tau, expected_wrench(p, np.zeros(3), w_ff),
+                               atol=1e-6)
+    spin_until(ros_node, lambda: values(chain['diags'].latest('distributor')).get(
+        'detected_failures') == '[2]', 10.0, 'detected_failures in the status',
+        [chain['proc']])
+    assert 'failed' in chain['proc'].output()

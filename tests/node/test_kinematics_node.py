@@ -1,0 +1,87 @@
+"""kinematics node alone: joint reference and feedforward wrench against the core model
+(and q against an independent check: the loop-closure constraint |C_i - B_i| = l2), and
+every malformed or unreachable reference dropped with a reason."""
+
+import numpy as np
+import pytest
+from node_support import CONFIG, DiagnosticsCollector, ros_node, start_node  # noqa: F401
+from ros_support import spin_until
+
+from redelta_core import load_robot
+
+ROBOT = load_robot(CONFIG / 'robots' / '4n-3.yaml')
+
+
+@pytest.fixture(scope='module')
+def kin(ros_node, tmp_path_factory):
+    from geometry_msgs.msg import WrenchStamped
+    from sensor_msgs.msg import JointState
+    from trajectory_msgs.msg import MultiDOFJointTrajectory
+    from redelta_nodes import qos
+    joints, wrenches = [], []
+    ros_node.create_subscription(JointState, 'joint_reference', joints.append, qos.STREAM)
+    ros_node.create_subscription(WrenchStamped, 'wrench_feedforward', wrenches.append,
+                                 qos.STREAM)
+    pub = ros_node.create_publisher(MultiDOFJointTrajectory, 'reference', qos.STREAM)
+    diags = DiagnosticsCollector(ros_node)
+    proc = start_node('kinematics', tmp_path_factory.mktemp('kinematics'))
+    spin_until(ros_node, lambda: pub.get_subscription_count() > 0, 20.0, 'kinematics sub',
+               [proc])
+    yield {'joints': joints, 'wrenches': wrenches, 'pub': pub, 'diags': diags, 'proc': proc}
+    assert proc.stop() == 0, proc.output()
+
+
+def reference(p, v, a, ns=5_000_000):
+    from redelta_nodes.conversions import fill_reference, make_reference
+    return fill_reference(make_reference(), ns, p, v, a)
+
+
+def test_joint_reference_and_feedforward(ros_node, kin):
+    p, v, a = np.array([0.05, -0.03, -0.8]), np.array([0.5, 0.2, -0.1]), np.array([3., -2., 5.])
+    kin['pub'].publish(reference(p, v, a))
+    spin_until(ros_node, lambda: kin['joints'] and kin['wrenches'], 10.0, 'outputs',
+               [kin['proc']])
+    js, w = kin['joints'][-1], kin['wrenches'][-1]
+    assert js.header.stamp.nanosec == 5_000_000 == w.header.stamp.nanosec
+    assert list(js.name) == list(ROBOT.joint_names)
+    q = np.array(js.position)
+    # loop closure at the published q: |C_i - B_i| = l2 (independent of the IK formula)
+    elbows = ROBOT.elbow_positions(q)
+    attach = p + np.stack([ROBOT.platform_radius * np.cos(ROBOT.angles),
+                           ROBOT.platform_radius * np.sin(ROBOT.angles), np.zeros(4)], 1)
+    np.testing.assert_allclose(np.linalg.norm(attach - elbows, axis=1), ROBOT.forearm_length,
+                               atol=1e-12)
+    # qdot by central differences of the IK along the velocity
+    h = 1e-6
+    qd_fd = (ROBOT.inverse_kinematics(p + h * v) - ROBOT.inverse_kinematics(p - h * v)) / (2 * h)
+    np.testing.assert_allclose(js.velocity, qd_fd, atol=1e-7)
+    force = np.array([w.wrench.force.x, w.wrench.force.y, w.wrench.force.z])
+    np.testing.assert_allclose(force, ROBOT.task_wrench(p, v, a), atol=1e-9)
+    assert w.header.frame_id == 'base'
+
+
+@pytest.mark.parametrize('kind, reason', [
+    ('two points', 'expected exactly 1 point'),
+    ('joint name', 'joint_names'),
+    ('nan', 'non-finite'),
+    ('no velocity', 'velocities'),
+    ('unreachable', 'unreachable'),
+])
+def test_bad_reference_dropped(ros_node, kin, kind, reason):
+    msg = reference(np.array([0.0, 0.0, -0.8]), np.zeros(3), np.zeros(3))
+    if kind == 'two points':
+        msg.points = msg.points * 2
+    elif kind == 'joint name':
+        msg.joint_names = ['tool']
+    elif kind == 'nan':
+        msg.points[0].accelerations[0].linear.y = float('nan')
+    elif kind == 'no velocity':
+        msg.points[0].velocities = []
+    else:
+        msg.points[0].transforms[0].translation.z = -2.5
+    n0 = len(kin['joints'])
+    kin['pub'].publish(msg)
+    spin_until(ros_node, lambda: kin['diags'].find('kinematics', reason), 10.0,
+               f'diagnostic {reason!r}', [kin['proc']])
+    assert len(kin['joints']) == n0
+    assert kin['proc'].alive()

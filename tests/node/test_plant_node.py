@@ -1,0 +1,158 @@
+"""plant node alone: lockstep stepping on commands, sensors, malformed commands, fault
+injection by parameter, parameter rejection, start-up errors, real-time safe stop."""
+
+import numpy as np
+import pytest
+from node_support import (CONFIG, DiagnosticsCollector, ros_node, set_parameters,  # noqa: F401
+                          start_node, values, wait_for_publishers)
+from ros_support import spin_until
+
+from redelta_core import load_robot
+
+ROBOT = load_robot(CONFIG / 'robots' / '4n-3.yaml')
+START = np.array([-0.1525, 0.0, -0.775])
+NS = 1_000_000
+
+
+def gravity_torque(p=START):
+    return np.linalg.pinv(ROBOT.jacobian(p).T) @ ROBOT.gravity_wrench(p)
+
+
+@pytest.fixture(scope='module')
+def io(ros_node):
+    from geometry_msgs.msg import PoseStamped
+    from sensor_msgs.msg import JointState
+    from redelta_nodes import qos
+    states, poses = [], []
+    ros_node.create_subscription(JointState, 'joint_states', states.append, qos.CONTROL)
+    ros_node.create_subscription(PoseStamped, 'platform_pose', poses.append, qos.EVENTS)
+    pub = ros_node.create_publisher(JointState, 'joint_command', qos.CONTROL)
+    diags = DiagnosticsCollector(ros_node)
+    return states, poses, pub, diags
+
+
+def command(tau, step, names=ROBOT.joint_names):
+    from sensor_msgs.msg import JointState
+    msg = JointState(name=list(names), effort=[float(x) for x in tau])
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(step * NS, 1_000_000_000)
+    return msg
+
+
+def step_of(msg):
+    return (msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec) // NS
+
+
+def test_lockstep_plant(ros_node, io, tmp_path):
+    from rclpy.parameter import Parameter
+    states, poses, pub, diags = io
+    plant = start_node('plant', tmp_path, ['resend_period:=0.05'])
+    procs = [plant]
+    try:
+        spin_until(ros_node, lambda: states, 20.0, 'joint_states of step 0', procs)
+        first = states[-1]
+        assert step_of(first) == 0
+        np.testing.assert_allclose(first.position, ROBOT.inverse_kinematics(START), atol=1e-12)
+        np.testing.assert_allclose(first.velocity, 0.0, atol=1e-12)
+        wait_for_publishers(ros_node, 'joint_command', 1, 5.0, procs)
+        # a valid command advances exactly one step; gravity compensation holds still
+        spin_until(ros_node, lambda: pub.get_subscription_count() > 0, 10.0, 'plant sub',
+                   procs)
+        pub.publish(command(gravity_torque(), 0))
+        spin_until(ros_node, lambda: any(step_of(m) == 1 for m in states), 10.0, 'step 1',
+                   procs)
+        spin_until(ros_node, lambda: any(step_of(m) == 1 for m in poses), 10.0, 'pose 1',
+                   procs)
+        pose = [m for m in poses if step_of(m) == 1][-1].pose.position
+        np.testing.assert_allclose([pose.x, pose.y, pose.z], START, atol=1e-12)
+        state1 = [m for m in states if step_of(m) == 1][-1]
+        np.testing.assert_allclose(state1.effort, gravity_torque(), atol=1e-12)
+
+        # malformed commands: dropped with a reason, the plant does not step
+        bad = {'non-finite': command([np.nan, 0, 0, 0], 1),
+               'expected 4 values': command([1.0, 2.0], 1),
+               'unknown joint': command([0, 0, 0, 0], 1, ('a', 'b', 'c', 'd')),
+               'missing or repeated': command([0, 0, 0], 1, ROBOT.joint_names[:3])}
+        for reason, msg in bad.items():
+            pub.publish(msg)
+            spin_until(ros_node, lambda: diags.find('plant', reason), 10.0,
+                       f'diagnostic naming {reason!r}', procs)
+        # an inf command is dropped too, never applied
+        pub.publish(command([np.inf, 0, 0, 0], 1))
+        pub.publish(command(gravity_torque(), 1))
+        spin_until(ros_node, lambda: any(step_of(m) == 2 for m in states), 10.0, 'step 2',
+                   procs)
+        assert not any(step_of(m) == 3 for m in states)
+        assert 'dropped a message on joint_command' in plant.output()
+
+        # fault injection by parameter: actuator 3 applies nothing
+        results = set_parameters(ros_node, '/delta/plant', [
+            Parameter('failed_actuators', Parameter.Type.INTEGER_ARRAY, [3])], processes=procs)
+        assert results[0].successful, results[0].reason
+        pub.publish(command(gravity_torque(), 2))
+        spin_until(ros_node, lambda: any(step_of(m) == 3 for m in states), 10.0, 'step 3',
+                   procs)
+        state3 = [m for m in states if step_of(m) == 3][-1]
+        assert state3.effort[3] == 0.0
+        np.testing.assert_allclose(state3.effort[:3], gravity_torque()[:3], atol=1e-12)
+        # over-limit commands are saturated at the plant's own limits
+        pub.publish(command([500.0, -500.0, 0.0, 0.0], 3))
+        spin_until(ros_node, lambda: any(step_of(m) == 4 for m in states), 10.0, 'step 4',
+                   procs)
+        state4 = [m for m in states if step_of(m) == 4][-1]
+        np.testing.assert_allclose(state4.effort, [100.0, -100.0, 0.0, 0.0])
+
+        # bad runtime parameters are rejected with a reason
+        for param, why in [(Parameter('failed_actuators', Parameter.Type.INTEGER_ARRAY, [9]),
+                            'outside'),
+                           (Parameter('rate', Parameter.Type.DOUBLE, 10.0), 'read-only'),
+                           (Parameter('command_timeout', Parameter.Type.DOUBLE, -1.0), ''),
+                           (Parameter('safe_stop_damping', Parameter.Type.STRING, 'x'),
+                            'type')]:
+            result = set_parameters(ros_node, '/delta/plant', [param], processes=procs)[0]
+            assert not result.successful
+            assert why in result.reason, result.reason
+        assert plant.alive()
+    finally:
+        assert plant.stop() == 0, plant.output()
+
+
+@pytest.mark.parametrize('override, why', [
+    ('robot:=config/robots/nope.yaml', 'not found'),
+    ('initial_position:=[0.0,0.0,-2.0]', 'initial_position'),
+    ('failed_actuators:=[7]', 'outside'),
+    ('rate:=0.0', 'rate'),
+])
+def test_bad_start_parameters_exit_cleanly(tmp_path, override, why):
+    plant = start_node('plant', tmp_path, [override])
+    code = plant.process.wait(30.0)
+    out = plant.output()
+    plant.stop()
+    assert code == 2, out
+    assert 'cannot start' in out and why in out, out
+    assert 'Traceback' not in out
+
+
+def test_real_time_safe_stop(ros_node, io, tmp_path):
+    states, poses, pub, diags = io
+    states.clear()
+    poses.clear()
+    plant = start_node('plant', tmp_path, ['lockstep:=false', 'command_timeout:=0.02'],
+                       label='plant_rt')
+    procs = [plant]
+    try:
+        spin_until(ros_node, lambda: diags.find('plant', 'safe stop'), 20.0,
+                   'safe stop diagnostic', procs)
+        spin_until(ros_node, lambda: len(poses) > 300, 20.0, '300 poses', procs)
+        last = poses[-1].pose.position
+        # held still (gravity compensation + damping of the plant's own model)
+        np.testing.assert_allclose([last.x, last.y, last.z], START, atol=1e-3)
+        # fresh commands leave the safe stop
+        n0 = len(states)
+        spin_until(ros_node, lambda: (pub.publish(command(gravity_torque(), 0)) or
+                                      len(states) > n0 + 100), 20.0, 'states under command',
+                   procs)
+        spin_until(ros_node, lambda: 'leaving the safe stop' in plant.output(), 10.0,
+                   'leaving the safe stop', procs)
+        assert values(diags.find('plant', 'safe stop')[0])['safe_stop'] == 'True'
+    finally:
+        assert plant.stop() == 0, plant.output()
