@@ -9,8 +9,8 @@ CONFIG = REPO / 'config'
 NODES = CONFIG / 'nodes'
 
 
-@pytest.fixture(scope='module')
-def ros_node():
+@pytest.fixture(scope='module', name='ros_node')
+def ros_node_fixture():
     """An rclpy context and a test node in the test process (namespace /delta)."""
     import rclpy
     from rclpy.node import Node

@@ -4,8 +4,8 @@ disabled_actuators) with rejection reasons, and the failed-actuator detector."""
 
 import numpy as np
 import pytest
-from node_support import (CONFIG, DiagnosticsCollector, ros_node, set_parameters,  # noqa: F401
-                          start_node, values)
+from node_support import ros_node_fixture  # noqa: F401
+from node_support import CONFIG, DiagnosticsCollector, set_parameters, start_node, values
 from ros_support import spin_until
 
 from redelta_core import load_robot
@@ -159,8 +159,8 @@ def test_runtime_parameters(ros_node, chain):
     assert result.successful, result.reason
     tau, w_ff = send_step(ros_node, chain, p, np.zeros(3))
     jac = ROBOT.jacobian(p)
-    np.testing.assert_allclose(tau, np.linalg.pinv(jac.T) @ expected_wrench(p, np.zeros(3),
-                                                                             w_ff), atol=1e-6)
+    pinv = np.linalg.pinv(jac.T) @ expected_wrench(p, np.zeros(3), w_ff)
+    np.testing.assert_allclose(tau, pinv, atol=1e-6)
     result = set_parameters(ros_node, '/delta/distributor',
                             [Parameter('method', value='qp')], processes=procs)[0]
     assert result.successful

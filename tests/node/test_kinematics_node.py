@@ -4,7 +4,7 @@ every malformed or unreachable reference dropped with a reason."""
 
 import numpy as np
 import pytest
-from node_support import CONFIG, DiagnosticsCollector, ros_node, start_node  # noqa: F401
+from node_support import CONFIG, DiagnosticsCollector, ros_node_fixture, start_node  # noqa: F401
 from ros_support import spin_until
 
 from redelta_core import load_robot

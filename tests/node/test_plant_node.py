@@ -3,8 +3,9 @@ injection by parameter, parameter rejection, start-up errors, real-time safe sto
 
 import numpy as np
 import pytest
-from node_support import (CONFIG, DiagnosticsCollector, ros_node, set_parameters,  # noqa: F401
-                          start_node, values, wait_for_publishers)
+from node_support import ros_node_fixture  # noqa: F401
+from node_support import (CONFIG, DiagnosticsCollector, set_parameters, start_node, values,
+                          wait_for_publishers)
 from ros_support import spin_until
 
 from redelta_core import load_robot

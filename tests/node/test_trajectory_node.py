@@ -3,8 +3,8 @@ plan, goals (accepted, unreachable, non-finite, wrong frame) and parameter rejec
 
 import numpy as np
 import pytest
-from node_support import (CONFIG, DiagnosticsCollector, ros_node, set_parameters,  # noqa: F401
-                          start_node)
+from node_support import ros_node_fixture  # noqa: F401
+from node_support import CONFIG, DiagnosticsCollector, set_parameters, start_node
 from ros_support import spin_until
 
 from redelta_core import load_robot
