@@ -223,3 +223,19 @@ def test_playback_schedule_exact(rate):
         assert released_until(kept, elapsed) == sum(1 for d in kept if d <= elapsed)
     with pytest.raises(ValueError):
         playback_schedule(times, start, 0.0)
+
+
+def test_reads_version_8_bag_like_older_ros2_bag_record(tmp_path):
+    """rosbag2 format 8 (QoS as a YAML string, what Humble/Iron `ros2 bag record` wrote) reads
+    the same as our format 9."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    path = tmp_path / 'v8'
+    with Writer(path, version=8, storage_plugin=StoragePlugin.MCAP) as writer:
+        conn = writer.add_connection('/a', 'std_msgs/msg/String', typestore=STORE,
+                                     offered_qos_profiles=[make_qos(reliability=2)])
+        for k in range(20):
+            writer.write(conn, 100 + k, string_cdr(str(k)))
+    reader = BagReader(path)
+    assert reader.topics['/a'].count == 20 and reader.validate() == 20
+    assert reader.topics['/a'].qos[0].reliability.value == 2
+    assert [m.data for m in reader.messages()] == [string_cdr(str(k)) for k in range(20)]
