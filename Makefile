@@ -1,6 +1,6 @@
 # redelta: every target bootstraps what it needs (venv, pip, colcon build) and is idempotent.
 SHELL := /bin/bash
-.SHELLFLAGS := -eu -o pipefail -c
+.SHELLFLAGS := -e -o pipefail -c
 PYTHON ?= python3
 VENV := .venv
 VENV_STAMP := $(VENV)/.requirements-installed
