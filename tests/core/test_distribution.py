@@ -375,6 +375,38 @@ def test_fuzzed_inputs_never_break_the_solver():
                     assert np.max(np.abs(res.residual)) <= TOL
 
 
+def test_fuzzed_jacobians_never_break_the_solver():
+    """Arbitrary caller-supplied Jacobians: badly scaled, rank 2, rank 1; W over 10 decades."""
+    rng = np.random.default_rng(19)
+    for name in ('3n', '4n-1', '6n-3'):
+        robot = load_robot(ROBOTS / f'{name}.yaml')
+        n = robot.n
+        dists = [TorqueDistributor(robot), TorqueDistributor(robot, method='pinv'),
+                 TorqueDistributor(robot, rate_limit=2.0,
+                                   preload=0.01 * robot.torque_max * (-1) ** np.arange(n))]
+        statuses = set()
+        for _ in range(150):
+            J = rng.normal(size=(n, 3)) * 10.0 ** rng.uniform(-4, 5)
+            kind = rng.integers(4)
+            if kind == 1:
+                J[:, 2] = 0.0                     # rank 2: no force along z
+            elif kind == 2:
+                J[:] = J[0]                       # rank 1
+            elif kind == 3:
+                J *= 10.0 ** rng.uniform(-3, 3, size=(n, 1))   # ill-conditioned
+            W = rng.normal(size=3) * 10.0 ** rng.uniform(-4, 6)
+            for dist in dists:
+                res = dist.solve(None, W, jacobian=J)
+                assert_within_limits(robot, res.tau)
+                statuses.add(res.status)
+                if res.status is DistributionStatus.OK:
+                    assert np.max(np.abs(res.residual)) <= TOL + 1e-10 * np.max(np.abs(W))
+                if kind in (1, 2):
+                    assert res.status is DistributionStatus.INFEASIBLE
+        assert {DistributionStatus.OK, DistributionStatus.SATURATED,
+                DistributionStatus.INFEASIBLE} <= statuses
+
+
 def test_bad_constructor_arguments():
     robot = load_robot(ROBOTS / '4n-3.yaml')
     with pytest.raises(ValueError, match='rate_limit'):

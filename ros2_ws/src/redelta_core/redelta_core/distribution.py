@@ -46,8 +46,15 @@ from .errors import UnreachableError
 # Scale-free rank test of the 3x3 SPD matrix M = J^T D J: det(M) / (M_00 M_11 M_22) lies in
 # (0, 1] (Hadamard's inequality) and tends to 0 as the active arms stop spanning 3-D.
 _RANK_TOLERANCE = 1e-12
-# Equality residual (N) under which J^T tau = W counts as realised.
+# Equality residual under which J^T tau = W counts as realised: 1e-6 N plus 1e-10 |W|_inf
+# (for |W| up to 10^4 N that is within 2e-6 N; beyond, double precision itself limits it).
 _RESIDUAL_TOLERANCE = 1e-6
+_RESIDUAL_RELATIVE = 1e-10
+
+
+def _tolerance(wrench):
+    return _RESIDUAL_TOLERANCE + _RESIDUAL_RELATIVE * float(np.max(np.abs(wrench)))
+
 
 _OSQP_SETTINGS = dict(eps_abs=1e-9, eps_rel=1e-9, polishing=True, polish_refine_iter=5,
                       verbose=False, warm_starting=True, max_iter=20000,
@@ -61,7 +68,7 @@ _INFEASIBLE = (osqp.SolverStatus.OSQP_PRIMAL_INFEASIBLE,
 class DistributionStatus(enum.Enum):
     """Outcome of one :meth:`TorqueDistributor.solve` call (``.value`` is a short string)."""
 
-    OK = 'ok'                          # J^T tau = W within 1e-6 N, every bound respected
+    OK = 'ok'                          # J^T tau = W within 1e-6 N + 1e-10 |W|, bounds kept
     SATURATED = 'saturated'            # W not realisable inside the bounds: best effort
     INFEASIBLE = 'infeasible'          # < 3 independent working arms or conflicting bounds
     INVALID_INPUT = 'invalid_input'    # non-finite / malformed p, W or J: tau = 0
@@ -343,6 +350,20 @@ class TorqueDistributor:
         return (f'the {self._n_active} working arms do not span 3-D at this pose '
                 f'(singular J^T D J; disabled {list(self.disabled)})')
 
+    def _accurate(self, J, wrench, tau, d):
+        """tau, refined by one step of iterative refinement when J^T tau misses W by more
+        than the tolerance (ill-conditioned J); (tau, accurate?)."""
+        tol = _tolerance(wrench)
+        r = wrench - J.T @ tau
+        if np.max(np.abs(r)) <= tol:
+            return tau, True
+        delta = self._closed_form(J, r, d)
+        if delta is not None:
+            refined = tau + delta
+            if np.max(np.abs(wrench - J.T @ refined)) < np.max(np.abs(r)):
+                tau = refined
+        return tau, bool(np.max(np.abs(wrench - J.T @ tau)) <= tol)
+
     def _solve_pinv(self, J, wrench):
         tau = self._closed_form(J, wrench, self._d_pinv)
         status, messages = DistributionStatus.OK, []
@@ -350,6 +371,12 @@ class TorqueDistributor:
             # Least-squares minimum-norm solution over the working arms.
             tau = np.linalg.pinv((J * self._d_pinv[:, None]).T, rcond=1e-10) @ wrench
             status, messages = DistributionStatus.INFEASIBLE, [self._rank_message()]
+        else:
+            tau, accurate = self._accurate(J, wrench, tau, self._d_pinv)
+            if not accurate:
+                status = DistributionStatus.INFEASIBLE
+                messages.append('J^T J too ill-conditioned to realise W to the tolerance '
+                                '(near a singularity)')
         tau = np.where(self._active, tau, 0.0)
         # Scaling-factor method: shrink the whole vector until the first motor saturates
         # (keeps the direction of the force; the limits contain 0).
@@ -378,9 +405,10 @@ class TorqueDistributor:
         lb, ub, clash = self._bounds()
         tau = self._closed_form(J, wrench, self._d_qp)
         rank_ok = tau is not None
-        if (rank_ok and clash is None and self.fast_path and np.all(tau >= lb)
-                and np.all(tau <= ub)):
-            return tau, DistributionStatus.OK, '', 'closed_form'
+        if rank_ok and clash is None and self.fast_path:
+            tau, accurate = self._accurate(J, wrench, tau, self._d_qp)
+            if accurate and np.all(tau >= lb) and np.all(tau <= ub):
+                return tau, DistributionStatus.OK, '', 'closed_form'
         messages = []
         if clash is not None:
             messages.append(f'rate limit keeps actuators {clash.tolist()} outside their '
@@ -402,7 +430,7 @@ class TorqueDistributor:
         residual = np.max(np.abs(J.T @ tau - wrench))
         if clash is not None or not rank_ok:
             status = DistributionStatus.INFEASIBLE
-        elif residual > _RESIDUAL_TOLERANCE:
+        elif residual > _tolerance(wrench):
             status = DistributionStatus.SATURATED
             messages.insert(0, f'W = {np.round(wrench, 6).tolist()} N is beyond the torque '
                                f'box: least-squares best effort, residual {residual:.6g} N')
@@ -426,7 +454,7 @@ class TorqueDistributor:
         return tau
 
     def _osqp_main(self, J, wrench, lb, ub):
-        """Solve the QP with OSQP; (tau, status), tau None unless solved to 1e-6 N."""
+        """Solve the QP with OSQP; (tau, status), tau None unless solved to the tolerance."""
         self._ax[:, :3] = J
         self._lower[:3] = wrench
         self._upper[:3] = wrench
@@ -440,7 +468,7 @@ class TorqueDistributor:
         tau = np.clip(result.x, lb, ub)
         if np.max(np.abs(J.T @ tau - wrench)) > 1e-10 * (1.0 + np.max(np.abs(wrench))):
             tau = self._refine(J, wrench, tau, lb, ub)
-        if np.max(np.abs(J.T @ tau - wrench)) > _RESIDUAL_TOLERANCE:
+        if np.max(np.abs(J.T @ tau - wrench)) > _tolerance(wrench):
             return None, status
         return tau, status
 
