@@ -353,9 +353,11 @@ class TorqueDistributor:
     def _accurate(self, J, wrench, tau, d):
         """tau, refined by one step of iterative refinement when J^T tau misses W by more
         than the tolerance (ill-conditioned J); (tau, accurate?)."""
-        tol = _tolerance(wrench)
+        w0, w1, w2 = wrench.tolist()
+        tol = _RESIDUAL_TOLERANCE + _RESIDUAL_RELATIVE * max(abs(w0), abs(w1), abs(w2))
         r = wrench - J.T @ tau
-        if np.max(np.abs(r)) <= tol:
+        r0, r1, r2 = r.tolist()
+        if max(abs(r0), abs(r1), abs(r2)) <= tol:     # plain floats: cheaper than np.max
             return tau, True
         delta = self._closed_form(J, r, d)
         if delta is not None:
