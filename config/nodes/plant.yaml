@@ -17,3 +17,5 @@
     command_timeout: 0.02
     safe_stop_damping: 40.0
     resend_period: 0.2
+    wait_for_subscribers: 0         # lockstep: joint_states subscribers needed before step 0
+    wait_for_pose_subscribers: 0    # lockstep: platform_pose subscribers needed before step 0

@@ -26,7 +26,7 @@ def io(ros_node):
     from redelta_nodes import qos
     states, poses = [], []
     ros_node.create_subscription(JointState, 'joint_states', states.append, qos.CONTROL)
-    ros_node.create_subscription(PoseStamped, 'platform_pose', poses.append, qos.EVENTS)
+    ros_node.create_subscription(PoseStamped, 'platform_pose', poses.append, qos.MONITOR)
     pub = ros_node.create_publisher(JointState, 'joint_command', qos.CONTROL)
     diags = DiagnosticsCollector(ros_node)
     return states, poses, pub, diags

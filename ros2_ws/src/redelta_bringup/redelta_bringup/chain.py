@@ -117,7 +117,9 @@ def chain_specs(config, robot, task, cycles=None, method='qp', weighting='energy
     specs = {
         'plant': {'robot': plant_robot or robot, 'payload_mass': payload, 'rate': rate,
                   'lockstep': lockstep, 'scheduled_failure_actuator': fail_actuator,
-                  'scheduled_failure_time': fail_time},
+                  'scheduled_failure_time': fail_time, 'resend_period': 0.05,
+                  # the distributor and the monitor of this process must hear step 0
+                  'wait_for_subscribers': 2, 'wait_for_pose_subscribers': 1},
         'distributor': {'robot': robot, 'method': method, 'weighting': weighting,
                         'lockstep': lockstep, **sim},
         'kinematics': {'robot': robot, **sim},
@@ -141,7 +143,7 @@ class ChainRun:
     """
 
     def __init__(self, specs, n_joints, steps, log_dir, rate=1000.0, lockstep=True,
-                 env=None, on_node=None):
+                 env=None, on_node=None, joint_names=None):
         self.specs = specs
         self.n = n_joints
         self.steps = int(steps)
@@ -153,6 +155,7 @@ class ChainRun:
         self.env.setdefault('PYTHONUNBUFFERED', '1')
         self.processes = []
         self.on_node = on_node
+        self.joint_names = None if joint_names is None else list(joint_names)
         size = self.steps + 1
         self.pose = np.full((size, 3), np.nan)
         self.reference = np.full((size, 3), np.nan)
@@ -204,15 +207,25 @@ class ChainRun:
                 if level != 0 or 'fail' in status.message:
                     self.diagnostic_log.append((status.name, entry['message']))
 
-        node.create_subscription(PoseStamped, 'platform_pose', on_pose, qos.EVENTS, raw=True)
-        node.create_subscription(MultiDOFJointTrajectory, 'reference',
-                                 self.raw['reference'].append, qos.STREAM, raw=True)
-        node.create_subscription(JointState, 'joint_command', self.raw['command'].append,
-                                 qos.CONTROL, raw=True)
-        node.create_subscription(JointState, 'joint_states', self.raw['state'].append,
-                                 qos.CONTROL, raw=True)
+        self._matched = [
+            node.create_subscription(MultiDOFJointTrajectory, 'reference',
+                                     self.raw['reference'].append, qos.STREAM, raw=True),
+            node.create_subscription(JointState, 'joint_command', self.raw['command'].append,
+                                     qos.CONTROL, raw=True),
+            node.create_subscription(JointState, 'joint_states', self.raw['state'].append,
+                                     qos.CONTROL, raw=True)]
         node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, qos.EVENTS)
+        # The plant waits for a platform_pose subscriber before step 0 (parameter
+        # wait_for_pose_subscribers), so this one is created only once every other recorded
+        # topic is matched: nothing of the run is lost to discovery.
+        self._pose_subscription = lambda: node.create_subscription(
+            PoseStamped, 'platform_pose', on_pose, qos.MONITOR, raw=True)
         return node
+
+    def _valid_joints(self, msg):
+        if self.joint_names is not None and list(msg.name) != self.joint_names:
+            return False
+        return len(msg.effort) == self.n and np.all(np.isfinite(msg.effort))
 
     def _decode(self):
         """Fill the per-step arrays from the raw samples (indexed by stamp / dt)."""
@@ -230,10 +243,11 @@ class ChainRun:
                     if msg.points and msg.points[0].transforms:
                         t = msg.points[0].transforms[0].translation
                         self.reference[k] = (t.x, t.y, t.z)
+                elif not self._valid_joints(msg):
+                    continue                             # a malformed sample: not recorded
                 elif kind == 'command':
-                    if len(msg.effort) == self.n:
-                        self.command[k] = msg.effort
-                elif k > 0 and len(msg.effort) == self.n:
+                    self.command[k] = msg.effort
+                elif k > 0:
                     self.applied[k - 1] = msg.effort     # applied during step k-1 -> k
                     self.measured_q[k] = msg.position
             samples.clear()
@@ -274,8 +288,13 @@ class ChainRun:
             deadline = time.monotonic() + timeout
             self.wall['start'] = time.monotonic()
             first_seen = None
+            pose_subscribed = False
             while self.last_pose_step < self.steps:
                 executor.spin_once(timeout_sec=0.05)
+                if not pose_subscribed and all(sub.get_publisher_count() > 0
+                                               for sub in self._matched):
+                    self._pose_subscription()
+                    pose_subscribed = True
                 if first_seen is None and self.last_pose_step >= 0:
                     first_seen = time.monotonic()
                 if self.on_node is not None:

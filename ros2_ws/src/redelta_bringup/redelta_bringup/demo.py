@@ -229,7 +229,7 @@ def main(argv=None):
     specs = node_specs(args, config, robot_path.resolve(), task_path.resolve(), plan.start)
     # SIGTERM behaves like Ctrl-C: the finally clause in ChainRun.run stops every process
     signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
-    run = ChainRun(specs, robot.n, steps, out / 'logs')
+    run = ChainRun(specs, robot.n, steps, out / 'logs', joint_names=robot.joint_names)
     print(f'demo: {robot.name}, task {task.name} x {args.cycles}, {steps} steps of 1 ms in '
           f'lockstep; ROS_DOMAIN_ID={run.env["ROS_DOMAIN_ID"]}', flush=True)
     started = time.monotonic()

@@ -72,6 +72,11 @@ def parameter_specs():
         Spec('safe_stop_damping', 40.0, 'safe stop: task-space damping, 1/s', (0.0, 1000.0)),
         Spec('resend_period', 0.2, 'lockstep: re-send clock and state while waiting, s',
              (0.01, 10.0)),
+        Spec('wait_for_subscribers', 0, 'lockstep: do not start before joint_states has this '
+             'many subscribers (e.g. 2: the distributor and a recorder)', (0, 100),
+             read_only=True),
+        Spec('wait_for_pose_subscribers', 0, 'lockstep: do not start before platform_pose '
+             'has this many subscribers', (0, 100), read_only=True),
     ]
 
 
@@ -119,7 +124,7 @@ class PlantNode(Node):
         self.pose_msg.pose.orientation.w = 1.0
         self.clock_msg = Clock()
         self.state_pub = self.create_publisher(JointState, 'joint_states', qos.CONTROL)
-        self.pose_pub = self.create_publisher(PoseStamped, 'platform_pose', qos.EVENTS)
+        self.pose_pub = self.create_publisher(PoseStamped, 'platform_pose', qos.MONITOR)
         self.clock_pub = self.create_publisher(Clock, '/clock', qos.CONTROL) \
             if self.lockstep else None
         self.create_subscription(JointState, 'joint_command', self._on_command, qos.CONTROL)
@@ -137,9 +142,10 @@ class PlantNode(Node):
         self.safe_stop_count = 0
         self.latest_command = None      # (tau, receipt steady s)
         self.create_timer(0.5, self._report, clock=STEADY)
+        self.started = False
         if self.lockstep:
             self.create_timer(prm['resend_period'], self._resend, clock=STEADY)
-            self._publish_state()
+            self._resend()
         else:
             self.create_timer(1.0 / prm['rate'], self._on_tick)
         self.get_logger().info(f'{robot.name}: {"lockstep" if self.lockstep else "real time"} '
@@ -196,7 +202,7 @@ class PlantNode(Node):
                 self.latency_count += 1
             self.latest_command = (tau, time.monotonic())
             return
-        if ns != self.sim.steps * self.dt_ns:
+        if ns != self.sim.steps * self.dt_ns or not self.started:
             return                          # an answer to a re-sent state: already stepped
         wall = time.perf_counter()
         step_wall = wall - self.published_wall
@@ -243,8 +249,19 @@ class PlantNode(Node):
         set_vector3(pose.pose.position, self.sim.position)
         self.pose_pub.publish(pose)
 
+    def _ready(self):
+        return (self.state_pub.get_subscription_count() >= self.params['wait_for_subscribers']
+                and self.pose_pub.get_subscription_count()
+                >= self.params['wait_for_pose_subscribers'])
+
     def _resend(self):
-        if time.perf_counter() - self.published_wall >= self.params['resend_period']:
+        if not self.started:
+            if not self._ready():
+                return
+            self.started = True
+            self.get_logger().info('subscribers present: starting at step 0')
+            self._publish_state()
+        elif time.perf_counter() - self.published_wall >= self.params['resend_period']:
             self._publish_state()
 
     def _on_tick(self):
@@ -306,6 +323,8 @@ class PlantNode(Node):
         values = self._values()
         if self.safe_stop:
             level, text = ERROR, 'safe stop engaged'
+        elif self.lockstep and not self.started:
+            level, text = WARN, 'waiting for subscribers before step 0'
         elif self.lockstep and time.perf_counter() - self.published_wall > 1.0:
             level, text = WARN, (f'waiting for joint_command of step {self.sim.steps} '
                                  f'(t = {self.sim.time:.3f} s) for {values["waiting_s"]} s')

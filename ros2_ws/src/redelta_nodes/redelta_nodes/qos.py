@@ -1,20 +1,25 @@
 """QoS profiles of the redelta topics (why each is chosen: docs/readme/nodes.md).
 
-- CONTROL: joint_command, joint_states, external_wrench, /clock.  Reliable, keep-last 10,
+- CONTROL: joint_command, joint_states, external_wrench, /clock.  Reliable, keep-last 100,
   volatile.  Reliable because in lockstep the plant waits for the command of EVERY step (a
-  lost sample would stall the loop until the plant re-sends); a small depth because only the
-  newest sample matters in real time and old ones must not pile up behind a slow reader.
+  lost sample would stall the loop until the plant re-sends).  The control readers only
+  ever act on the newest sample (lockstep: the one of the current step, real time: the
+  latest), so the depth does not delay control; it is 100 (0.1 s at 1 kHz) so that a
+  recorder or monitor that lags for a moment still gets every sample instead of having
+  them overwritten in the writer's history.
 - STREAM: reference, joint_reference, wrench_feedforward.  Reliable, keep-last 100,
   transient-local.  In lockstep the trajectory runs up to `lookahead` steps ahead of the
   clock, so bursts of several samples are normal and none may be dropped; transient-local
   lets a node that joins late (start order is not guaranteed) still get the samples for the
   steps to come.  Subscribers must request transient-local too (a volatile one also works).
-- EVENTS: goal, platform_pose, /diagnostics.  Reliable, keep-last 10, volatile.
+- EVENTS: goal, /diagnostics.  Reliable, keep-last 10, volatile.
+- MONITOR: platform_pose (ground truth for recording only).  Reliable, keep-last 1000,
+  volatile: nothing controls on it, and recorders must not lose samples.
 """
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-CONTROL = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+CONTROL = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                      reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.VOLATILE)
 STREAM = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
@@ -23,3 +28,6 @@ STREAM = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
 EVENTS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                     reliability=ReliabilityPolicy.RELIABLE,
                     durability=DurabilityPolicy.VOLATILE)
+MONITOR = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                     reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.VOLATILE)
