@@ -15,6 +15,7 @@ solve_time is the wall time measured by the distributor (time.perf_counter) per 
 """
 
 import gc
+import os
 import sys
 import time
 from pathlib import Path
@@ -71,6 +72,7 @@ def _run_case(robot, pos, wrench, jac, use_jacobian=True, **kwargs):
            for key in ('p50_us', 'p99_us', 'max_us', 'mean_us', 'loop_wall_s')}
     out.update({'solves': int(len(pos)), 'repeats': REPEATS,
                 'p99_us_runs': [r['p99_us'] for r in runs],
+                'p99_us_best_run': float(min(r['p99_us'] for r in runs)),
                 'osqp_fraction': runs[0]['osqp_fraction'],
                 'status_counts': runs[0]['status_counts']})
     return out
@@ -94,11 +96,16 @@ def run(output_dir):
         results['cases'][f'n{robot.n}_{name}'] = cases
         for case, figures in cases.items():
             print(f'{name:5s} n={robot.n} {case:12s} p50 {figures["p50_us"]:7.1f} us  p99 '
-                  f'{figures["p99_us"]:7.1f} us  osqp {100 * figures["osqp_fraction"]:5.1f}%  '
-                  f'{figures["status_counts"]}', flush=True)
+                  f'{figures["p99_us"]:7.1f} us (best run {figures["p99_us_best_run"]:7.1f})  '
+                  f'osqp {100 * figures["osqp_fraction"]:5.1f}%  {figures["status_counts"]}',
+                  flush=True)
     six = results['cases']['n6_6n-3']
     results['qp_p99_us_n6'] = six['qp']['p99_us']
     results['qp_preload_p99_us_n6'] = six['qp_preload']['p99_us']
+    results['qp_p99_us_n6_best_run'] = six['qp']['p99_us_best_run']
+    results['qp_overload_p99_us_n6'] = six['qp_overload']['p99_us']
+    if hasattr(os, 'getloadavg'):
+        results['load_average_1min_at_end'] = os.getloadavg()[0]
     results['target'] = 'qp p99 < 100 us for n = 6'
     return results
 
