@@ -11,5 +11,6 @@
     queue_depth: 1000          # keep-last depth of each subscription
     split_size: 0              # bytes of messages per part; 0 = no split
     split_duration: 0.0        # seconds per part; 0 = no split
+    sim_stamp: source          # use_sim_time: /clock in effect when a message was sent | reception
     flush_period: 0.5          # s (wall): at most this much is lost if the recorder is killed
     discovery_period: 0.5      # s (wall): re-check the graph for new topics

@@ -1,9 +1,9 @@
 """Record a lockstep run with the recorder, replay its reference into a fresh kinematics +
 distributor + plant chain (no trajectory node): the joint commands are identical.
 
-Both runs are observed by the ChainRun monitor (commands indexed by their stamp); the bag's own
-joint_command messages are compared too, so the recording is checked against what the chain
-really published.
+Both runs are recorded by the recorder (lossless, started before the plant); the commands are
+taken from the bags by stamp, and the recorded run's bag is checked against what the ChainRun
+monitor of the chain saw.
 """
 
 import numpy as np
@@ -11,6 +11,7 @@ import pytest
 import rclpy
 from rclpy.serialization import deserialize_message
 from rosbags.rosbag2 import Reader
+from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import JointState
 
 from redelta_bringup.chain import ChainRun, NodeSpec, chain_specs
@@ -67,8 +68,8 @@ def recorded_run(tmp_path, label, upstream, plant, n):
 
 
 def commands_by_step(bag, n):
-    """joint_command efforts of the bag, row k = the command stamped at step k (NaN if none);
-    each step must have exactly one."""
+    """joint_command efforts of the bag, row k = the command stamped at step k; every step
+    must have one."""
     commands = np.full((STEPS, n), np.nan)
     with Reader(bag) as reader:
         connections = [c for c in reader.connections if c.topic == '/delta/joint_command']
@@ -76,11 +77,27 @@ def commands_by_step(bag, n):
             msg = deserialize_message(bytes(data), JointState)
             k = (msg.header.stamp.sec * NS + msg.header.stamp.nanosec) // 1_000_000
             if k < STEPS:
-                assert np.all(np.isnan(commands[k])), f'two commands for step {k}'
+                # the plant re-sends its state while it waits, and the distributor its
+                # command: a repeat must be the same command
+                if not np.all(np.isnan(commands[k])):
+                    np.testing.assert_array_equal(commands[k], msg.effort, f'step {k}')
                 commands[k] = msg.effort
     missing = np.flatnonzero(~np.all(np.isfinite(commands), axis=1))
     assert missing.size == 0, f'{bag}: no joint_command at steps {missing}'
     return commands
+
+
+def poses_by_step(bag):
+    """{step: (x, y, z)} of the bag's platform_pose messages."""
+    poses = {}
+    with Reader(bag) as reader:
+        connections = [c for c in reader.connections if c.topic == '/delta/platform_pose']
+        for _, _, data in reader.messages(connections):
+            msg = deserialize_message(bytes(data), PoseStamped)
+            k = (msg.header.stamp.sec * NS + msg.header.stamp.nanosec) // 1_000_000
+            p = msg.pose.position
+            poses[k] = (p.x, p.y, p.z)
+    return poses
 
 
 def test_replayed_reference_reproduces_joint_commands(tmp_path, rclpy_context):
@@ -101,13 +118,14 @@ def test_replayed_reference_reproduces_joint_commands(tmp_path, rclpy_context):
     replay = NodeSpec('replay', CONFIG / 'nodes' / 'replay.yaml',
                       {'bag': str(bag), 'use_sim_time': True, 'topics': ['/delta/reference'],
                        'exit_at_end': False})
-    second, bag2 = recorded_run(tmp_path, 'replayed', [replay, specs['kinematics'],
-                                                       specs['distributor']],
-                                specs['plant'], robot.n)
+    upstream = [replay, specs['kinematics'], specs['distributor']]
+    _, bag2 = recorded_run(tmp_path, 'replayed', upstream, specs['plant'], robot.n)
     replayed = commands_by_step(bag2, robot.n)
     # bit-identical torques at every step (not approximately equal)
     np.testing.assert_array_equal(replayed, recorded)
-    both = np.all(np.isfinite(first.pose[:STEPS]), axis=1) & \
-        np.all(np.isfinite(second.pose[:STEPS]), axis=1)
-    assert both.sum() > STEPS // 2
-    np.testing.assert_array_equal(second.pose[:STEPS][both], first.pose[:STEPS][both])
+    # the platform moved the same way (poses as recorded, from when the recorder found the
+    # topic, a moment after the plant started)
+    poses, poses2 = poses_by_step(bag), poses_by_step(bag2)
+    common = sorted(set(poses) & set(poses2))
+    assert len(common) > STEPS // 2
+    assert all(poses[k] == poses2[k] for k in common)

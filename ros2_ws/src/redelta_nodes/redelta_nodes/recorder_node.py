@@ -4,11 +4,14 @@ Subscribes raw (the serialized bytes DDS delivered, never deserialised) to the t
 ``topics`` or, when that list is empty, to every topic of the node's namespace (``scope:
 namespace``) or of the whole graph (``scope: all``), plus ``include_topics``; the graph is
 re-checked every ``discovery_period`` s so topics that appear later are recorded too.  Each
-message is written in its callback with its receive time on the node's clock (ns).  Under
-use_sim_time that is the latest /clock value received, taken from the recorder's own /clock
-subscription, created before any other so that within one executor wake-up /clock is handled
-first (a sim-time stamp never lags behind the /clock that caused the message); /clock is received
-best effort with a deep queue so that it matches any clock publisher.
+message is written in its callback, stamped (ns) with its receive time on the node's clock: the
+time DDS received it.  Under use_sim_time the node's clock is defined only by the /clock
+messages, and the stamp is the sim time in effect when the message was sent: the latest /clock
+whose DDS source timestamp precedes the message's (``sim_stamp: source``, default; both source
+timestamps come from the host clock of the publishers, so the recorder's own scheduling delays
+cannot make a stamp late, and a message published in reaction to /clock k is stamped k), or
+the latest /clock received before it (``sim_stamp: reception``).  /clock is received best effort
+with a deep queue so that it matches any clock publisher, from the moment the recorder starts.
 
 Subscriptions: keep last ``queue_depth`` (default 1000), reliable unless a publisher offers only
 best effort, transient local if every publisher offers it (what ``ros2 bag record`` does).  The
@@ -22,6 +25,7 @@ Bad parameters or an output that cannot be created: error on stderr, nothing cre
 
 import signal
 import sys
+from bisect import bisect_right
 import time
 
 import rclpy
@@ -40,6 +44,7 @@ from redelta_nodes.bag_support import (UnknownTypeError, bag_qos, message_class,
 
 EXIT_BAD_INPUT = 2
 CLOCK_TOPIC = '/clock'
+CLOCK_HISTORY = 10000         # /clock samples kept for stamping (10 s at 1 kHz)
 
 
 class ParameterError(ValueError):
@@ -63,11 +68,16 @@ class RecorderNode(Node):
         self._declare()
         p = {name: parameter_value(self, name) for name in (
             'output', 'storage', 'topics', 'scope', 'include_topics', 'exclude_topics',
-            'queue_depth', 'split_size', 'split_duration', 'flush_period', 'discovery_period')}
+            'queue_depth', 'split_size', 'split_duration', 'flush_period', 'discovery_period',
+            'sim_stamp')}
         self._check(p)
         self.params = p
         self.use_sim_time = bool(self.get_parameter('use_sim_time').value)
-        self.sim_now_ns = 0
+        self._clock_received = []   # DDS reception times (ns, system clock) of /clock ...
+        self._clock_values = []     # ... and the sim times they carried
+        self._clock_sub = None
+        self._stamp_key = {'source': 'source_timestamp',
+                           'reception': 'received_timestamp'}[p['sim_stamp']]
         self._recording_subs = {}    # topic -> subscription
         self._handles = {}          # topic -> bag handle
         self._warned = set()
@@ -114,6 +124,9 @@ class RecorderNode(Node):
         declare('split_size', 0, 'start a new part after this many bytes of messages; 0 = off',
                 I)
         declare('split_duration', 0.0, 'start a new part after this many seconds; 0 = off', D)
+        declare('sim_stamp', 'source', 'use_sim_time: stamp with the /clock in effect when '
+                                       'the message was sent (source) or received (reception)',
+                S)
         declare('flush_period', 0.5, 'flush to disk every this many seconds (wall), > 0', D)
         declare('discovery_period', 0.5, 're-check the graph for new topics every this many '
                                          'seconds (wall), > 0', D)
@@ -126,6 +139,9 @@ class RecorderNode(Node):
                                  f'{sorted(STORAGES)}')
         if p['scope'] not in ('namespace', 'all'):
             raise ParameterError(f'parameter scope: {p["scope"]!r} is not namespace or all')
+        if p['sim_stamp'] not in ('source', 'reception'):
+            raise ParameterError(f'parameter sim_stamp: {p["sim_stamp"]!r} is not source or '
+                                 'reception')
         if p['queue_depth'] < 1:
             raise ParameterError(f'parameter queue_depth: must be >= 1, got {p["queue_depth"]}')
         if p['split_size'] < 0 or not p['split_duration'] >= 0:
@@ -195,23 +211,60 @@ class RecorderNode(Node):
         else:
             handle = self.bag.add_topic(topic, msgtype, [bag_qos(q) for q in offered], type_hash)
 
-        def on_message(data, handle=handle):
-            now = self.sim_now_ns if self.use_sim_time else self.get_clock().now().nanoseconds
+        def on_message(data, info, handle=handle):
             self.received += 1
-            self.bag.write(handle, now, data)
+            self.bag.write(handle, self.receive_time(info), data)
 
-        def on_clock(data, handle=handle):
-            self.sim_now_ns = _clock_ns(data)
-            if handle is not None:
-                self.received += 1
-                self.bag.write(handle, self.sim_now_ns, data)
+        def on_clock(data, info, handle=handle):
+            self._clock_sample(data, info, handle)
 
-        self._recording_subs[topic] = self.create_subscription(
+        subscription = self.create_subscription(
             cls, topic, on_clock if clock else on_message, qos, raw=True)
+        self._recording_subs[topic] = subscription
+        if clock:
+            self._clock_sub, self._clock_handle, self._clock_cls = subscription, handle, cls
         if handle is not None or clock:
             self._handles[topic] = handle
         self.get_logger().info(f'recording {topic} ({msgtype}, '
                                f'{"reliable" if reliable else "best effort"}, depth {depth})')
+
+    # -- receive times --------------------------------------------------------------------
+    def _clock_sample(self, data, info, handle):
+        """One /clock message: remember (DDS source or reception time, sim time); record it
+        if wanted."""
+        value = _clock_ns(data)
+        self._clock_received.append(info.get(self._stamp_key) or 0)
+        self._clock_values.append(value)
+        if len(self._clock_values) > 2 * CLOCK_HISTORY:
+            del self._clock_received[:CLOCK_HISTORY], self._clock_values[:CLOCK_HISTORY]
+        if handle is not None:
+            self.received += 1
+            self.bag.write(handle, value, data)
+
+    def _drain_clock(self):
+        """Take every /clock message DDS already holds (the executor hands out one per
+        subscription per wake-up, so the clock queue may lag behind another topic's).  Uses
+        the subscription handle as rclpy's executor does (rclpy 7.1)."""
+        sub = self._clock_sub
+        with sub.handle:
+            while (taken := sub.handle.take_message(self._clock_cls, True)) is not None:
+                self._clock_sample(taken[0], taken[1], self._clock_handle)
+
+    def receive_time(self, info):
+        """Receive time (ns) of a message on the node clock.
+
+        Wall clock: the DDS reception time (system clock, which the node's ROS clock is without
+        sim time).  Sim time: the /clock value in effect when the message was sent
+        (``sim_stamp: source``) or received (``reception``), by DDS timestamps, independent of
+        the order in which the executor hands out callbacks."""
+        if not self.use_sim_time:
+            return info.get('received_timestamp') or self.get_clock().now().nanoseconds
+        received = info.get(self._stamp_key) or 0
+        self._drain_clock()
+        if not received:
+            return self._clock_values[-1] if self._clock_values else 0
+        index = bisect_right(self._clock_received, received)
+        return self._clock_values[index - 1] if index else 0
 
 
 def main(args=None):
