@@ -194,3 +194,42 @@ def test_unusable_output_fails_cleanly(tmp_path):
         assert not (tmp_path / 'new').exists()
     code, out = run_to_exit('redelta_nodes', 'recorder', [])
     assert code == 2 and 'output' in out, out
+
+
+def test_sim_time_stamp_is_the_clock_in_effect_when_sent(node, tmp_path):
+    """Under use_sim_time every message is stamped with the /clock published just before it,
+    even in a burst that the recorder works through long after (queues of different topics
+    handed out one message per executor wake-up)."""
+    from builtin_interfaces.msg import Time
+    from rosgraph_msgs.msg import Clock
+    topics = [f'{NS}/header', f'{NS}/text']
+    publishers = make_publishers(node, topics)
+    clock_pub = node.create_publisher(Clock, '/clock', QOS)
+    bag = tmp_path / 'sim'
+    recorder = start_recorder(tmp_path, bag, '-p', 'use_sim_time:=true',
+                              '-p', 'include_topics:=["/clock"]')
+    steps, t0, dt = 400, 7 * 10**9, 1_000_000
+    try:
+        wait_recorded(node, publishers, recorder)
+        spin_until(node, lambda: clock_pub.get_subscription_count() >= 1, 20.0,
+                   'recorder /clock subscription', [recorder])
+        for k in range(steps):       # as fast as possible: the recorder falls behind
+            t = t0 + k * dt
+            clock_pub.publish(Clock(clock=Time(sec=t // 10**9, nanosec=t % 10**9)))
+            for topic, pub in publishers.items():
+                pub.publish(TOPICS[topic][1](k))
+        for pub in publishers.values():
+            assert pub.wait_for_all_acked(rclpy.duration.Duration(seconds=10))
+    finally:
+        code = recorder.stop()
+    assert code == 0, recorder.output()
+    with Reader(bag) as reader:
+        for topic in topics:
+            cls, _, index = TOPICS[topic]
+            connections = [c for c in reader.connections if c.topic == topic]
+            got = [(t, index(deserialize_message(bytes(d), cls)))
+                   for _, t, d in reader.messages(connections)]
+            assert [k for _, k in got] == list(range(steps)), topic
+            assert [t for t, _ in got] == [t0 + k * dt for k in range(steps)], topic
+        clocks = [t for c, t, _ in reader.messages() if c.topic == '/clock']
+        assert clocks == sorted(clocks) and set(clocks) <= {t0 + k * dt for k in range(steps)}
