@@ -19,3 +19,4 @@
     resend_period: 0.2
     wait_for_subscribers: 0         # lockstep: joint_states subscribers needed before step 0
     wait_for_pose_subscribers: 0    # lockstep: platform_pose subscribers needed before step 0
+    max_steps: 0                    # lockstep: stop after this many steps (0: never)

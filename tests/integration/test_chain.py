@@ -29,7 +29,7 @@ def run_chain(tmp_path_factory, label, robot_name='4n-3', on_node=None, **kw):
     robot, plan = plan_for(robot_name)
     steps = int(np.ceil((plan.duration + 0.1) / DT))
     specs = chain_specs(CONFIG, str(CONFIG / 'robots' / f'{robot_name}.yaml'), str(TASK),
-                        cycles=1, start=plan.start, **kw)
+                        cycles=1, start=plan.start, max_steps=steps, **kw)
     run = ChainRun(specs, robot.n, steps, tmp_path_factory.mktemp(label), on_node=on_node,
                    joint_names=robot.joint_names)
     run.robot, run.plan = robot, plan

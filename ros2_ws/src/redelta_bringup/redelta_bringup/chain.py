@@ -110,8 +110,9 @@ class Process:
 
 def chain_specs(config, robot, task, cycles=None, method='qp', weighting='energy',
                 payload=0.0, plant_robot=None, fail_actuator=-1, fail_time=0.0,
-                lockstep=True, rate=1000.0, start=None, extra=None):
-    """The four node specs.  ``extra``: {node: {param: value}} more overrides."""
+                lockstep=True, rate=1000.0, start=None, extra=None, max_steps=0):
+    """The four node specs.  ``extra``: {node: {param: value}} more overrides.  ``max_steps``
+    (lockstep): the plant stops after that many steps (0: never)."""
     config = Path(config)
     sim = {'use_sim_time': lockstep}
     specs = {
@@ -119,10 +120,11 @@ def chain_specs(config, robot, task, cycles=None, method='qp', weighting='energy
                   'lockstep': lockstep, 'scheduled_failure_actuator': fail_actuator,
                   'scheduled_failure_time': fail_time, 'resend_period': 0.05,
                   # the distributor and the monitor of this process must hear step 0
-                  'wait_for_subscribers': 2, 'wait_for_pose_subscribers': 1},
+                  'wait_for_subscribers': 2, 'wait_for_pose_subscribers': 1,
+                  'max_steps': int(max_steps)},
         'distributor': {'robot': robot, 'method': method, 'weighting': weighting,
                         'lockstep': lockstep, **sim},
-        'kinematics': {'robot': robot, **sim},
+        'kinematics': {'robot': robot, 'lockstep': lockstep, **sim},
         'trajectory': {'robot': robot, 'task': task, 'rate': rate, 'lockstep': lockstep,
                        **sim},
     }
@@ -209,17 +211,17 @@ class ChainRun:
 
         self._matched = [
             node.create_subscription(MultiDOFJointTrajectory, 'reference',
-                                     self.raw['reference'].append, qos.STREAM, raw=True),
+                                     self.raw['reference'].append, qos.RECORDER, raw=True),
             node.create_subscription(JointState, 'joint_command', self.raw['command'].append,
-                                     qos.CONTROL, raw=True),
+                                     qos.RECORDER, raw=True),
             node.create_subscription(JointState, 'joint_states', self.raw['state'].append,
-                                     qos.CONTROL, raw=True)]
+                                     qos.RECORDER, raw=True)]
         node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, qos.EVENTS)
         # The plant waits for a platform_pose subscriber before step 0 (parameter
         # wait_for_pose_subscribers), so this one is created only once every other recorded
         # topic is matched: nothing of the run is lost to discovery.
         self._pose_subscription = lambda: node.create_subscription(
-            PoseStamped, 'platform_pose', on_pose, qos.MONITOR, raw=True)
+            PoseStamped, 'platform_pose', on_pose, qos.RECORDER, raw=True)
         return node
 
     def _valid_joints(self, msg):
@@ -295,7 +297,8 @@ class ChainRun:
                                                for sub in self._matched):
                     self._pose_subscription()
                     pose_subscribed = True
-                if first_seen is None and self.last_pose_step >= 0:
+                if first_seen is None and (self.last_pose_step >= 0 or
+                                           (not self.lockstep and self._pose_count)):
                     first_seen = time.monotonic()
                 if self.on_node is not None:
                     self.on_node(self, node)

@@ -44,13 +44,13 @@ def parse_args(argv):
     return parser.parse_args(argv)
 
 
-def node_specs(args, config, robot_path, task_path, start):
+def node_specs(args, config, robot_path, task_path, start, steps):
     """The processes of the demo.  The bag recorder of the bag engineer goes here as one more
     NodeSpec (e.g. NodeSpec('recorder', config / 'nodes' / 'recorder.yaml',
     {'output': str(out / 'bag'), 'use_sim_time': True})."""
     return chain_specs(config, str(robot_path), str(task_path), args.cycles, args.method,
                        args.weighting, args.payload, fail_actuator=args.fail_actuator,
-                       fail_time=args.fail_time, start=start)
+                       fail_time=args.fail_time, start=start, max_steps=steps)
 
 
 def analyse(run, robot, plan, dt, fail_time=None):
@@ -226,7 +226,8 @@ def main(argv=None):
     dt = 1e-3
     steps = int(np.ceil((plan.duration + SETTLE) / dt))
     out = Path(args.output)
-    specs = node_specs(args, config, robot_path.resolve(), task_path.resolve(), plan.start)
+    specs = node_specs(args, config, robot_path.resolve(), task_path.resolve(), plan.start,
+                       steps)
     # SIGTERM behaves like Ctrl-C: the finally clause in ChainRun.run stops every process
     signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
     run = ChainRun(specs, robot.n, steps, out / 'logs', joint_names=robot.joint_names)

@@ -101,12 +101,13 @@ class DistributorNode(Node):
         self.latest_state = None
         self.last_command = None        # (stamp ns, tau)
         self.command = JointState(name=list(self.robot.joint_names))
-        self.pub = self.create_publisher(JointState, 'joint_command', qos.CONTROL)
-        self.create_subscription(JointState, 'joint_states', self._on_state, qos.CONTROL)
+        self.pub = self.create_publisher(JointState, 'joint_command', qos.control(self.lockstep))
+        self.create_subscription(JointState, 'joint_states', self._on_state,
+                                 qos.control(self.lockstep))
         self.create_subscription(MultiDOFJointTrajectory, 'reference', self._on_reference,
-                                 qos.STREAM)
+                                 qos.stream(self.lockstep))
         self.create_subscription(WrenchStamped, 'wrench_feedforward', self._on_wrench,
-                                 qos.STREAM)
+                                 qos.stream(self.lockstep))
         self.solve_times = np.zeros(WINDOW)
         self.compute_times = np.zeros(WINDOW)
         self.steps = 0

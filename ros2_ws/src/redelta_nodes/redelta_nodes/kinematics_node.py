@@ -27,6 +27,8 @@ def parameter_specs():
              read_only=True),
         Spec('payload_mass', 0.0, 'payload the controller assumes on the platform, kg',
              (0.0, 100.0), read_only=True),
+        Spec('lockstep', True, 'lockstep QoS (deep, transient-local) or real-time QoS (newest '
+             'sample only)', read_only=True),
     ]
 
 
@@ -35,15 +37,18 @@ class KinematicsNode(Node):
         super().__init__('kinematics', namespace='delta')
         self.params = ParameterSet(self, parameter_specs())
         self.robot = load_robot_parameter(self.params['robot'], self.params['payload_mass'])
+        self.lockstep = self.params['lockstep']
         self.diagnostics = Diagnostics(self, self.robot.name)
         self.drops = DropCounter(self, self.diagnostics)
         self.joint_msg = JointState(name=list(self.robot.joint_names))
         self.wrench_msg = WrenchStamped()
         self.wrench_msg.header.frame_id = BASE_FRAME
-        self.joint_pub = self.create_publisher(JointState, 'joint_reference', qos.STREAM)
-        self.wrench_pub = self.create_publisher(WrenchStamped, 'wrench_feedforward', qos.STREAM)
+        self.joint_pub = self.create_publisher(JointState, 'joint_reference',
+                                               qos.stream(self.lockstep))
+        self.wrench_pub = self.create_publisher(WrenchStamped, 'wrench_feedforward',
+                                                qos.stream(self.lockstep))
         self.create_subscription(MultiDOFJointTrajectory, 'reference', self._on_reference,
-                                 qos.STREAM)
+                                 qos.stream(self.lockstep))
         self.count = 0
         self.create_timer(0.5, self._report, clock=STEADY)
 

@@ -72,6 +72,9 @@ def parameter_specs():
         Spec('safe_stop_damping', 40.0, 'safe stop: task-space damping, 1/s', (0.0, 1000.0)),
         Spec('resend_period', 0.2, 'lockstep: re-send clock and state while waiting, s',
              (0.01, 10.0)),
+        Spec('max_steps', 0, 'lockstep: stop stepping after this many steps (0: never); the '
+             'platform then stays where it is and the status says finished', (0, 2**31 - 1),
+             read_only=True),
         Spec('wait_for_subscribers', 0, 'lockstep: do not start before joint_states has this '
              'many subscribers (e.g. 2: the distributor and a recorder)', (0, 100),
              read_only=True),
@@ -123,12 +126,15 @@ class PlantNode(Node):
         self.pose_msg.header.frame_id = BASE_FRAME
         self.pose_msg.pose.orientation.w = 1.0
         self.clock_msg = Clock()
-        self.state_pub = self.create_publisher(JointState, 'joint_states', qos.CONTROL)
+        self.state_pub = self.create_publisher(JointState, 'joint_states',
+                                               qos.control(self.lockstep))
         self.pose_pub = self.create_publisher(PoseStamped, 'platform_pose', qos.MONITOR)
-        self.clock_pub = self.create_publisher(Clock, '/clock', qos.CONTROL) \
+        self.clock_pub = self.create_publisher(Clock, '/clock', qos.control(self.lockstep)) \
             if self.lockstep else None
-        self.create_subscription(JointState, 'joint_command', self._on_command, qos.CONTROL)
-        self.create_subscription(WrenchStamped, 'external_wrench', self._on_wrench, qos.CONTROL)
+        self.create_subscription(JointState, 'joint_command', self._on_command,
+                                 qos.control(self.lockstep))
+        self.create_subscription(WrenchStamped, 'external_wrench', self._on_wrench,
+                                 qos.control(self.lockstep))
         # statistics
         self.step_walls = np.zeros(WINDOW)
         self.latencies = np.zeros(WINDOW)
@@ -204,6 +210,8 @@ class PlantNode(Node):
             return
         if ns != self.sim.steps * self.dt_ns or not self.started:
             return                          # an answer to a re-sent state: already stepped
+        if self.params['max_steps'] and self.sim.steps >= self.params['max_steps']:
+            return                          # finished
         wall = time.perf_counter()
         step_wall = wall - self.published_wall
         if self.first_wall is None:
@@ -255,6 +263,8 @@ class PlantNode(Node):
                 >= self.params['wait_for_pose_subscribers'])
 
     def _resend(self):
+        if self.params['max_steps'] and self.sim.steps >= self.params['max_steps']:
+            return
         if not self.started:
             if not self._ready():
                 return
@@ -323,6 +333,9 @@ class PlantNode(Node):
         values = self._values()
         if self.safe_stop:
             level, text = ERROR, 'safe stop engaged'
+        elif self.lockstep and self.params['max_steps'] and \
+                self.sim.steps >= self.params['max_steps']:
+            level, text = OK, f'finished: {self.sim.steps} steps'
         elif self.lockstep and not self.started:
             level, text = WARN, 'waiting for subscribers before step 0'
         elif self.lockstep and time.perf_counter() - self.published_wall > 1.0:

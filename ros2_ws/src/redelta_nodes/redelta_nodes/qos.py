@@ -12,6 +12,9 @@
   clock, so bursts of several samples are normal and none may be dropped; transient-local
   lets a node that joins late (start order is not guaranteed) still get the samples for the
   steps to come.  Subscribers must request transient-local too (a volatile one also works).
+- Real-time mode (``lockstep: false``) uses REALTIME for the control and stream topics:
+  reliable, keep-last 1, volatile.  Only the newest sample is worth acting on; a deeper
+  queue behind a reader that cannot keep up would add its whole backlog to the latency.
 - EVENTS: goal, /diagnostics.  Reliable, keep-last 10, volatile.
 - MONITOR: platform_pose (ground truth for recording only).  Reliable, keep-last 1000,
   volatile: nothing controls on it, and recorders must not lose samples.
@@ -31,3 +34,21 @@ EVENTS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
 MONITOR = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                      reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.VOLATILE)
+REALTIME = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
+# What a recorder should request: volatile works with both transient-local and volatile
+# writers; the depth absorbs short stalls of the recorder.
+RECORDER = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
+
+
+def control(lockstep):
+    """Profile of joint_command, joint_states, external_wrench and /clock."""
+    return CONTROL if lockstep else REALTIME
+
+
+def stream(lockstep):
+    """Profile of reference, joint_reference and wrench_feedforward."""
+    return STREAM if lockstep else REALTIME

@@ -96,7 +96,8 @@ class TrajectoryNode(Node):
         self.diagnostics = Diagnostics(self, self.robot.name)
         self.drops = DropCounter(self, self.diagnostics)
         self.msg = make_reference()
-        self.pub = self.create_publisher(MultiDOFJointTrajectory, 'reference', qos.STREAM)
+        self.pub = self.create_publisher(MultiDOFJointTrajectory, 'reference',
+                                         qos.stream(self.lockstep))
         self.create_subscription(PointStamped, 'goal', self._on_goal, qos.EVENTS)
         self.origin_ns = None        # time of plan time 0
         self.next_step = 0           # lockstep: first step not yet published
@@ -105,7 +106,7 @@ class TrajectoryNode(Node):
         self.last_rejection = ''
         self.finished_reported = False
         if self.lockstep:
-            self.create_subscription(Clock, '/clock', self._on_clock, qos.CONTROL)
+            self.create_subscription(Clock, '/clock', self._on_clock, qos.control(self.lockstep))
         else:
             self.create_timer(1.0 / prm['rate'], self._on_timer)
         from .common import STEADY

@@ -1,0 +1,85 @@
+"""The four-process node chain: real-time factor in lockstep at 1 kHz and end-to-end latency
+(reference published by the trajectory node -> command received by the plant) in real-time
+mode at 1 kHz.  Nodes are the installed executables, one process each, plus the recording
+monitor of redelta_bringup.chain in this process (as in the demo)."""
+
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from redelta_bringup.chain import ChainRun, chain_specs, find_config_dir
+from redelta_core import load_robot
+from redelta_core.trajectory import load_task, plan_task
+
+CYCLES = 2
+REAL_TIME_SECONDS = 4.0
+
+
+def _num(values, key):
+    try:
+        return float(values[key])
+    except (KeyError, ValueError):
+        return None
+
+
+def run(output_dir):
+    config = find_config_dir()
+    robot_path = config / 'robots' / '4n-3.yaml'
+    task_path = config / 'tasks' / 'pick_and_place.yaml'
+    robot = load_robot(robot_path)
+    task = load_task(task_path)
+    task.cycles = CYCLES
+    plan = plan_task(robot, task)
+    steps = int(np.ceil(plan.duration / 1e-3))
+    logs = Path(tempfile.mkdtemp(prefix='bench_chain_'))
+    result = {'robot': robot.name, 'rate_hz': 1000.0, 'cycles': CYCLES}
+
+    # lockstep: simulated time / wall time between the first and the last recorded step
+    specs = chain_specs(config, str(robot_path), str(task_path), CYCLES, start=plan.start,
+                        max_steps=steps)
+    lock = ChainRun(specs, robot.n, steps, logs / 'lockstep',
+                    joint_names=robot.joint_names).run(timeout=600.0)
+    plant = lock.diagnostics.get('delta/plant', {}).get('values', {})
+    dist = lock.diagnostics.get('delta/distributor', {}).get('values', {})
+    error = np.linalg.norm(lock.pose - lock.reference, axis=1)
+    result['lockstep'] = {
+        'steps': steps, 'simulated_s': steps * 1e-3, 'wall_s': lock.wall_duration,
+        'real_time_factor': steps * 1e-3 / lock.wall_duration,
+        'real_time_factor_plant': _num(plant, 'real_time_factor'),
+        'step_wall_p50_us': _num(plant, 'step_wall_p50_us'),
+        'step_wall_p99_us': _num(plant, 'step_wall_p99_us'),
+        'distributor_compute_p50_us': _num(dist, 'compute_time_p50_us'),
+        'qp_solve_p50_us': _num(dist, 'solve_time_p50_us'),
+        'qp_solve_p99_us': _num(dist, 'solve_time_p99_us'),
+        'max_tracking_error_mm': float(np.nanmax(error) * 1e3),
+    }
+
+    # real time: wall-clock stepping; latency measured by the plant on receipt.  1 kHz is the
+    # target; 200 Hz shows the latency of the chain when it is not overloaded.
+    for rate in (1000.0, 200.0):
+        specs = chain_specs(config, str(robot_path), str(task_path), 100, lockstep=False,
+                            rate=rate, start=plan.start)
+        rt = ChainRun(specs, robot.n, int(REAL_TIME_SECONDS * rate), logs / f'realtime_{rate:g}',
+                      rate=rate, lockstep=False, joint_names=robot.joint_names)
+        started = time.monotonic()
+        rt.run(timeout=60.0 + REAL_TIME_SECONDS)
+        plant = rt.diagnostics.get('delta/plant', {}).get('values', {})
+        result[f'real_time_{rate:g}hz'] = {
+            'wall_s': time.monotonic() - started,
+            'latency_reference_to_plant_p50_us': _num(plant, 'command_latency_p50_us'),
+            'latency_reference_to_plant_p99_us': _num(plant, 'command_latency_p99_us'),
+            'latency_samples': _num(plant, 'command_latency_samples'),
+            'plant_steps': _num(plant, 'steps'),
+            'safe_stops': _num(plant, 'safe_stop_count'),
+            'real_time_factor_plant': _num(plant, 'real_time_factor'),
+        }
+    result['logs'] = str(logs)
+    result['command'] = 'python bench/run.py --only chain --output output/bench'
+    return result
+
+
+if __name__ == '__main__':
+    import json
+    print(json.dumps(run(Path('output/bench')), indent=2))
