@@ -21,9 +21,13 @@ NODES = ('plant', 'distributor', 'kinematics', 'trajectory')
 
 
 def isolate_ros_environment(env=None):
-    """Default to a private ROS_DOMAIN_ID and localhost-only discovery unless already set."""
+    """Default to a private ROS_DOMAIN_ID and localhost-only discovery unless already set.
+
+    The default lies in 215..231 (clear of Linux's ephemeral ports, and of the 10..209 the test
+    suite uses in tests/conftest.py),
+    so a demo and a test run on one machine never see each other's topics."""
     env = os.environ if env is None else env
-    env.setdefault('ROS_DOMAIN_ID', str(100 + os.getpid() % 100))
+    env.setdefault('ROS_DOMAIN_ID', str(215 + os.getpid() % 17))
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     return env
 

@@ -72,6 +72,9 @@ def parameter_specs():
         Spec('safe_stop_damping', 40.0, 'safe stop: task-space damping, 1/s', (0.0, 1000.0)),
         Spec('resend_period', 0.2, 'lockstep: re-send clock and state while waiting, s',
              (0.01, 10.0)),
+        Spec('clock_period_steps', 1, 'lockstep: publish /clock every this many steps (and on '
+             're-sends).  >1 saves every sim-time node a wake-up per step; the trajectory '
+             'lookahead must exceed it', (1, 1000), read_only=True),
         Spec('max_steps', 0, 'lockstep: stop stepping after this many steps (0: never); the '
              'platform then stays where it is and the status says finished', (0, 2**31 - 1),
              read_only=True),
@@ -238,9 +241,10 @@ class PlantNode(Node):
                      'error')
             self.sim.velocity[:] = 0.0
 
-    def _publish_state(self):
+    def _publish_state(self, resend=False):
         ns = self.sim.steps * self.dt_ns
-        if self.clock_pub is not None:
+        if self.clock_pub is not None and (
+                resend or self.sim.steps % self.params['clock_period_steps'] == 0):
             ns_to_stamp(ns, self.clock_msg.clock)
             self.clock_pub.publish(self.clock_msg)
         stamp = ns_to_stamp(ns) if self.lockstep else self.get_clock().now().to_msg()
@@ -270,9 +274,9 @@ class PlantNode(Node):
                 return
             self.started = True
             self.get_logger().info('subscribers present: starting at step 0')
-            self._publish_state()
+            self._publish_state(resend=True)
         elif time.perf_counter() - self.published_wall >= self.params['resend_period']:
-            self._publish_state()
+            self._publish_state(resend=True)
 
     def _on_tick(self):
         fresh = (self.latest_command is not None and
