@@ -197,3 +197,14 @@ def test_failure_detector():
     assert det.failed.tolist() == [False, True, False]
     det.reset()
     assert not det.failed.any()
+
+
+def test_external_force_work_equals_kinetic_energy(weightless):
+    """Work-energy theorem with zero torque and no gravity: T(t) - T(0) = F . (p(t) - p(0))."""
+    force = np.array([3.0, -2.0, 4.0])
+    sim = PlantSimulator(weightless, 1e-3, P0, V0)
+    energy0 = sim.kinetic_energy()
+    for _ in range(150):
+        sim.step(np.zeros(weightless.n), force)
+    assert sim.kinetic_energy() - energy0 == pytest.approx(force @ (sim.position - P0),
+                                                           rel=1e-9)
