@@ -44,6 +44,7 @@ from redelta_nodes.bag_support import (UnknownTypeError, bag_qos, message_class,
 
 EXIT_BAD_INPUT = 2
 CLOCK_TOPIC = '/clock'
+DRAIN_BATCH = 100             # messages taken per callback beyond the one handed out
 CLOCK_HISTORY = 10000         # /clock samples kept for stamping (10 s at 1 kHz)
 
 
@@ -64,7 +65,9 @@ class RecorderNode(Node):
     """Raw-subscribing bag recorder (see module docstring)."""
 
     def __init__(self):
-        super().__init__('recorder', namespace='delta')
+        # No parameter services: fewer entities in every executor wake-up (all parameters are
+        # read-only anyway).
+        super().__init__('recorder', namespace='delta', start_parameter_services=False)
         self._declare()
         p = {name: parameter_value(self, name) for name in (
             'output', 'storage', 'topics', 'scope', 'include_topics', 'exclude_topics',
@@ -93,6 +96,7 @@ class RecorderNode(Node):
             steady = Clock(clock_type=ClockType.STEADY_TIME)
             self.create_timer(p['discovery_period'], self.discover, clock=steady)
             self.create_timer(p['flush_period'], self.bag.flush, clock=steady)
+            self.create_timer(0.25, lambda: None, clock=steady)   # wakes the spin loop
             self.discover()
         except BaseException:
             self.bag.abort()   # a recorder that failed at start leaves nothing behind
@@ -211,9 +215,19 @@ class RecorderNode(Node):
         else:
             handle = self.bag.add_topic(topic, msgtype, [bag_qos(q) for q in offered], type_hash)
 
-        def on_message(data, info, handle=handle):
+        def on_message(data, info, handle=handle, topic=topic, cls=cls):
             self.received += 1
             self.bag.write(handle, self.receive_time(info), data)
+            # Take what else is queued on this topic now: one executor round trip per message
+            # costs far more than the write, and a backlog is cleared at once.
+            sub = self._recording_subs[topic]
+            with sub.handle:
+                for _ in range(DRAIN_BATCH):
+                    taken = sub.handle.take_message(cls, True)
+                    if taken is None:
+                        break
+                    self.received += 1
+                    self.bag.write(handle, self.receive_time(taken[1]), taken[0])
 
         def on_clock(data, info, handle=handle):
             self._clock_sample(data, info, handle)
@@ -284,8 +298,10 @@ def main(args=None):
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         try:
+            # No spin timeout (it costs a timer per call); the wake timer of the node returns
+            # spin_once at least every 0.25 s, so a signal is seen within that time.
             while not stop and rclpy.ok():
-                executor.spin_once(timeout_sec=0.1)
+                executor.spin_once()
         except BaseException:
             node.bag.close()   # keep what was recorded as a complete bag, then report
             raise
