@@ -50,6 +50,7 @@ def run(output_dir):
         'real_time_factor_plant': _num(plant, 'real_time_factor'),
         'step_wall_p50_us': _num(plant, 'step_wall_p50_us'),
         'step_wall_p99_us': _num(plant, 'step_wall_p99_us'),
+        'plant_step_compute_p50_us': _num(plant, 'step_compute_p50_us'),
         'distributor_compute_p50_us': _num(dist, 'compute_time_p50_us'),
         'qp_solve_p50_us': _num(dist, 'solve_time_p50_us'),
         'qp_solve_p99_us': _num(dist, 'solve_time_p99_us'),

@@ -101,6 +101,7 @@ def analyse(run, robot, plan, dt, fail_time=None):
         'qp_solve_time_p50_us': num(dist, 'solve_time_p50_us'),
         'qp_solve_time_p99_us': num(dist, 'solve_time_p99_us'),
         'distributor_compute_p50_us': num(dist, 'compute_time_p50_us'),
+        'plant_step_compute_p50_us': num(plant, 'step_compute_p50_us'),
         'qp_saturated_steps': num(dist, 'saturated_steps'),
         'qp_infeasible_steps': num(dist, 'infeasible_steps'),
         'disabled_actuators': dist.get('disabled_actuators'),

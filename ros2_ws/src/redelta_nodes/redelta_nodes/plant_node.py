@@ -140,6 +140,7 @@ class PlantNode(Node):
                                  qos.control(self.lockstep))
         # statistics
         self.step_walls = np.zeros(WINDOW)
+        self.step_computes = np.zeros(WINDOW)
         self.latencies = np.zeros(WINDOW)
         self.latency_count = 0
         self.missed_deadlines = 0
@@ -224,6 +225,7 @@ class PlantNode(Node):
             self.missed_deadlines += 1
         self._step(tau)
         self._publish_state()
+        self.step_computes[(self.sim.steps - 1) % WINDOW] = time.perf_counter() - wall
 
     def _step(self, tau):
         if self.scheduled is not None and self.scheduled[0] not in self.sim.failed.nonzero()[0]:
@@ -322,6 +324,8 @@ class PlantNode(Node):
             walls = self.step_walls[:k] * 1e6
             values['step_wall_p50_us'] = f'{np.percentile(walls, 50):.1f}'
             values['step_wall_p99_us'] = f'{np.percentile(walls, 99):.1f}'
+            computes = self.step_computes[:k] * 1e6
+            values['step_compute_p50_us'] = f'{np.percentile(computes, 50):.1f}'
         if self.latency_count:
             lat = self.latencies[:min(self.latency_count, WINDOW)] * 1e6
             values['command_latency_p50_us'] = f'{np.percentile(lat, 50):.1f}'
