@@ -41,8 +41,10 @@ test-node: setup
 test-integration: setup
 	$(ENV) python -m pytest tests/integration $(PYTEST_ARGS)
 
+# Extra demo options: make demo DEMO_ARGS="--robot config/robots/4n-1.yaml --payload 0.5"
+DEMO_ARGS ?=
 demo: setup
-	$(ENV) python -m redelta_core.showcase --output $(OUTPUT)
+	$(ENV) python -m redelta_bringup.demo --output $(OUTPUT)/demo $(DEMO_ARGS)
 
 bench: setup
 	$(ENV) python bench/run.py --output $(OUTPUT)/bench
