@@ -40,6 +40,7 @@ W = M(p) a + h(p, v) - F_ext with
 """
 
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 from itertools import combinations
 
 import numpy as np
@@ -58,23 +59,51 @@ _ROD_COEFFICIENTS = {
 }
 
 
-@dataclass(frozen=True)
 class ArmState:
-    """Kinematic quantities of every arm at k platform positions (all in the base frame).
+    """Kinematic quantities of every arm at k platform positions (base frame, SI units).
 
+    Public arrays (built on first access from the per-arm components the dynamics uses):
     q: (k, n) joint angles, rad.  elbow: (k, n, 3) B_i, m.  forearm: (k, n, 3) s_i = C_i - B_i.
     elbow_tangent: (k, n, 3) dB_i/dq_i, m/rad.  elbow_curvature: (k, n, 3) d2B_i/dq_i2.
     transmission: (k, n) s_i . dB_i/dq_i, m^2/rad (0 at an arm singularity).
     jacobian: (k, n, 3) J, rad/m.
+
+    Components, (k, n) each (n-vectors for cos/sin): cos, sin (of the arm angles), l1_cos,
+    l1_sin (l1 cos q, l1 sin q), radial, tangential, vertical (s_i in the arm frame), jx, jy, jz
+    (the columns of J).
     """
 
-    q: np.ndarray
-    elbow: np.ndarray
-    forearm: np.ndarray
-    elbow_tangent: np.ndarray
-    elbow_curvature: np.ndarray
-    transmission: np.ndarray
-    jacobian: np.ndarray
+    def __init__(self, q, cos, sin, base_radius, l1_cos, l1_sin, radial, tangential, vertical,
+                 transmission, jx, jy, jz):
+        self.q, self.cos, self.sin, self.base_radius = q, cos, sin, base_radius
+        self.l1_cos, self.l1_sin = l1_cos, l1_sin
+        self.radial, self.tangential, self.vertical = radial, tangential, vertical
+        self.transmission, self.jx, self.jy, self.jz = transmission, jx, jy, jz
+
+    @cached_property
+    def jacobian(self):
+        return np.stack([self.jx, self.jy, self.jz], axis=-1)
+
+    @cached_property
+    def elbow(self):
+        reach = self.base_radius + self.l1_cos
+        return np.stack([self.cos * reach, self.sin * reach, -self.l1_sin], axis=-1)
+
+    @cached_property
+    def forearm(self):
+        return np.stack([self.cos * self.radial - self.sin * self.tangential,
+                         self.sin * self.radial + self.cos * self.tangential,
+                         self.vertical], axis=-1)
+
+    @cached_property
+    def elbow_tangent(self):
+        return np.stack([-self.l1_sin * self.cos, -self.l1_sin * self.sin, -self.l1_cos],
+                        axis=-1)
+
+    @cached_property
+    def elbow_curvature(self):
+        return np.stack([-self.l1_cos * self.cos, -self.l1_cos * self.sin, self.l1_sin],
+                        axis=-1)
 
 
 @dataclass(frozen=True)
@@ -158,6 +187,14 @@ class Robot:
         c['gravity_arm_mass'] = (self.upper_arm_mass * self.upper_arm_com / l1
                                  + self.elbow_mass + m_r)
         c['triple'] = _best_triple(cos_a * self.base_radius, sin_a * self.base_radius)
+        c['radial_offset'] = self.platform_radius - self.base_radius
+        c['closure_constant'] = l1**2 - self.forearm_length**2
+        c['half_inverse_l1'] = 0.5 / l1
+        c['kinetic_platform_mass_eye'] = c['kinetic_platform_mass'] * np.eye(3)
+        c['gravity_components'] = tuple(float(g) for g in self.gravity)
+        c['gravity_platform_force'] = c['gravity_platform_mass'] * self.gravity
+        c['radial_directions'] = np.stack([cos_a, sin_a, np.zeros(self.n)], axis=1)
+        c['vertical_directions'] = np.outer(np.ones(self.n), [0.0, 0.0, 1.0])
 
     # ------------------------------------------------------------------ basic properties
     @property
@@ -179,28 +216,21 @@ class Robot:
         return np.sum(self.winding_resistance * current**2, axis=-1)
 
     # ------------------------------------------------------------------ kinematics
-    def _arm_frame(self, points):
-        """Platform points in every arm's frame relative to its base joint.
+    def _closure(self, pts):
+        """Loop closure of every arm in its own frame (radial, tangential, vertical axes at
+        the base joint): e = R_z(-a_i) p + (r_p - r_b, 0, 0) and
+        ex cos q - ez sin q = K,  K = (|e|^2 + l1^2 - l2^2) / (2 l1),  R^2 = ex^2 + ez^2.
 
-        Returns (ex, ey, ez), each (k, n): e = R_z(-a_i) p + (r_p - r_b, 0, 0).
+        Returns (ex, ey, z, K, discriminant = R^2 - K^2): (k, n) arrays, z (k, 1).  The arm
+        reaches the point iff discriminant >= 0.
         """
         c = self._cache
-        x, y, z = points[:, 0:1], points[:, 1:2], points[:, 2:3]
-        ex = c['cos'] * x + c['sin'] * y + (self.platform_radius - self.base_radius)
-        ey = -c['sin'] * x + c['cos'] * y
-        ez = np.broadcast_to(z, ex.shape)
-        return ex, ey, ez
-
-    def _closure(self, points):
-        """Loop-closure terms: ex cos q - ez sin q = K with R^2 = ex^2 + ez^2.
-
-        Returns (ex, ez, K, discriminant = R^2 - K^2), each (k, n). The arm reaches the point
-        iff discriminant >= 0.
-        """
-        ex, ey, ez = self._arm_frame(points)
-        l1, l2 = self.upper_arm_length, self.forearm_length
-        big_k = (ex**2 + ey**2 + ez**2 + l1**2 - l2**2) / (2.0 * l1)
-        return ex, ez, big_k, ex**2 + ez**2 - big_k**2
+        x, y, z = pts[:, 0:1], pts[:, 1:2], pts[:, 2:3]
+        ex = c['cos'] * x + c['sin'] * y + c['radial_offset']
+        ey = c['cos'] * y - c['sin'] * x
+        ex2z2 = ex * ex + z * z
+        big_k = (ex2z2 + ey * ey + c['closure_constant']) * c['half_inverse_l1']
+        return ex, ey, z, big_k, ex2z2 - big_k * big_k
 
     def reachable(self, points, margin=0.0):
         """Whether each point is reachable by every arm.
@@ -210,34 +240,37 @@ class Robot:
         boundary (0: the exact reachable set).  Returns bool () or (k,).
         """
         pts, single = _as_points(points)
-        ex, ez, big_k, disc = self._closure(pts)
+        ex, ey, z, big_k, disc = self._closure(pts)
         with np.errstate(invalid='ignore'):
-            ok = np.all(disc >= (margin**2) * (ex**2 + ez**2), axis=1)
+            ok = np.all(disc >= (margin**2) * (ex * ex + z * z), axis=1)
         ok &= np.all(np.isfinite(pts), axis=1)
         return ok[0] if single else ok
 
     def inverse_kinematics(self, points):
-        """Joint angles q (rad) of the elbow-out branch for platform positions p (m).
+        """Joint angles q (rad, in [-pi, pi]) of the elbow-out branch for platform positions p.
 
         Closed form per arm: ex cos q - ez sin q = K  =>  q = -atan2(ez, ex) -+ atan2(sqrt(R^2
-        - K^2), K); the branch with the elbow farther from the base axis (larger cos q) is
-        taken.  (3,) -> (n,), (k, 3) -> (k, n).  Raises UnreachableError naming the arm.
+        - K^2), K); the branch whose elbow lies farther out along the arm's radial direction
+        (larger cos q) is taken.  (3,) -> (n,), (k, 3) -> (k, n).  Raises UnreachableError
+        naming the arm.
         """
-        return self._solve_ik(*_as_points(points))
-
-    def _solve_ik(self, pts, single):
-        ex, ez, big_k, disc = self._closure(pts)
-        bad = ~(disc >= 0.0)
-        if np.any(bad):
-            row, arm = np.argwhere(bad)[0]
-            raise UnreachableError(arm, pts[row], None if single else int(row),
-                                   float(self.angles[arm]))
-        phi = np.arctan2(ez, ex)
-        theta = np.arctan2(np.sqrt(disc), big_k)
-        q_minus, q_plus = -phi - theta, -phi + theta
-        q = np.where(np.cos(q_minus) >= np.cos(q_plus), q_minus, q_plus)
-        q = np.mod(q + np.pi, 2.0 * np.pi) - np.pi
+        pts, single = _as_points(points)
+        q = self._solve_ik(pts)[0]
         return q[0] if single else q
+
+    def _solve_ik(self, pts):
+        """(q, ex, ey, z) at k points (see :meth:`_closure`); raises UnreachableError."""
+        ex, ey, z, big_k, disc = self._closure(pts)
+        if not disc.min() >= 0.0:       # also catches NaN
+            row, arm = np.argwhere(~(disc >= 0.0))[0]
+            raise UnreachableError(arm, pts[row], None if pts.shape[0] == 1 else int(row),
+                                   float(self.angles[arm]))
+        theta = np.arctan2(np.sqrt(disc), big_k)
+        # cos(-phi - theta) - cos(-phi + theta) = -2 sin(phi) sin(theta) with sin(theta) >= 0
+        # and sin(phi) of the sign of z: below the base (z < 0) the elbow-out root is
+        # -phi - theta, above it -phi + theta (at z = 0 both have the same cos q).
+        q = -np.arctan2(z, ex) - np.copysign(theta, -z)
+        return q, ex, ey, z
 
     def elbow_positions(self, q):
         """Elbow positions B_i (m, base frame).  q: (n,) -> (n, 3); (k, n) -> (k, n, 3)."""
@@ -253,18 +286,21 @@ class Robot:
         return self._arm_state(pts)
 
     def _arm_state(self, pts):
-        q = self._solve_ik(pts, False)
+        q, ex, ey, z = self._solve_ik(pts)
         c = self._cache
-        l1 = self.upper_arm_length
-        cq, sq = np.cos(q), np.sin(q)
-        radial = self.base_radius + l1 * cq
-        elbow = np.stack([c['cos'] * radial, c['sin'] * radial, -l1 * sq], axis=-1)
-        tangent = np.stack([-l1 * sq * c['cos'], -l1 * sq * c['sin'], -l1 * cq], axis=-1)
-        curvature = np.stack([-l1 * cq * c['cos'], -l1 * cq * c['sin'], l1 * sq], axis=-1)
-        forearm = pts[:, None, :] + c['attachment'] - elbow
-        transmission = np.einsum('knj,knj->kn', forearm, tangent)
-        jac = forearm / transmission[..., None]
-        return ArmState(q, elbow, forearm, tangent, curvature, transmission, jac)
+        l1_cos = self.upper_arm_length * np.cos(q)
+        l1_sin = self.upper_arm_length * np.sin(q)
+        # Forearm s = C - B in the arm frame: radial, tangential (ey), vertical.
+        radial = ex - l1_cos
+        vertical = z + l1_sin
+        # s . dB/dq with dB/dq = (-l1 sin q, 0, -l1 cos q) in the arm frame.
+        transmission = -(l1_sin * radial + l1_cos * vertical)
+        inverse = 1.0 / transmission
+        jx = (c['cos'] * radial - c['sin'] * ey) * inverse
+        jy = (c['sin'] * radial + c['cos'] * ey) * inverse
+        jz = vertical * inverse
+        return ArmState(q, c['cos'], c['sin'], self.base_radius, l1_cos, l1_sin, radial, ey,
+                        vertical, transmission, jx, jy, jz)
 
     def jacobian(self, points):
         """Jacobian J (rad/m) with qdot = J pdot: (3,) -> (n, 3); (k, 3) -> (k, n, 3).
@@ -318,7 +354,10 @@ class Robot:
             unit = diff / dist[..., None]
             normal = np.einsum('kni,knj->kij', unit, unit)
             rhs = np.einsum('kni,kn->ki', unit, residual)
-            p = p - np.linalg.solve(normal, rhs[..., None])[..., 0]
+            step = np.linalg.solve(normal, rhs[..., None])[..., 0]
+            p = p - step
+            if not np.max(np.abs(step)) > 1e-15:     # converged (quadratically) or NaN
+                break
         residual = np.linalg.norm(p[:, None, :] - centres, axis=2) - radii
         if single:
             p, residual = p[0], residual[0]
@@ -330,7 +369,8 @@ class Robot:
         """qdot = J pdot, rad/s.  (3,),(3,) -> (n,); (k,3),(k,3) -> (k,n)."""
         pts, single = _as_points(points)
         vel = np.broadcast_to(np.asarray(velocities, dtype=float), pts.shape)
-        qd = np.einsum('knj,kj->kn', self._arm_state(pts).jacobian, vel)
+        st = self._arm_state(pts)
+        qd = st.jx * vel[:, 0:1] + st.jy * vel[:, 1:2] + st.jz * vel[:, 2:3]
         return qd[0] if single else qd
 
     def joint_accelerations(self, points, velocities, accelerations):
@@ -344,40 +384,53 @@ class Robot:
         st = self._arm_state(pts)
         vel = np.broadcast_to(np.asarray(velocities, dtype=float), pts.shape)
         acc = np.broadcast_to(np.asarray(accelerations, dtype=float), pts.shape)
-        qd, bias = self._velocity_terms(st, vel)
-        qdd = np.einsum('knj,kj->kn', st.jacobian, acc) + bias
+        qd, gamma = self._velocity_terms(st, vel)
+        qdd = st.jx * acc[:, 0:1] + st.jy * acc[:, 1:2] + st.jz * acc[:, 2:3] + gamma
         return qdd[0] if single else qdd
 
     @staticmethod
     def _velocity_terms(st, vel):
-        """qdot (k, n) and the velocity part of qddot, gamma = Jdot pdot (k, n)."""
-        qd = np.einsum('knj,kj->kn', st.jacobian, vel)
-        forearm_rate = vel[:, None, :] - st.elbow_tangent * qd[..., None]
-        gamma = (np.einsum('knj,knj->kn', forearm_rate, forearm_rate)
-                 - qd**2 * np.einsum('knj,knj->kn', st.forearm, st.elbow_curvature))
-        return qd, gamma / st.transmission
+        """qdot (k, n) and the velocity part of qddot, gamma = Jdot pdot (k, n).
+
+        In the arm frame B' = (-l1 sin q, 0, -l1 cos q) and B'' = (-l1 cos q, 0, l1 sin q).
+        """
+        vx, vy, vz = vel[:, 0:1], vel[:, 1:2], vel[:, 2:3]
+        qd = st.jx * vx + st.jy * vy + st.jz * vz
+        # pdot - B' qdot in the arm frame.
+        rate_radial = st.cos * vx + st.sin * vy + st.l1_sin * qd
+        rate_tangential = st.cos * vy - st.sin * vx
+        rate_vertical = vz + st.l1_cos * qd
+        forearm_curvature = st.l1_sin * st.vertical - st.l1_cos * st.radial      # s . B''
+        gamma = (rate_radial * rate_radial + rate_tangential * rate_tangential
+                 + rate_vertical * rate_vertical - qd * qd * forearm_curvature) / st.transmission
+        return qd, gamma
 
     # ------------------------------------------------------------------ dynamics
     def _dynamics_terms(self, pts, vel):
-        """Mass matrix M (k,3,3), bias h (k,3) and Jacobian (k,n,3) at (p, v)."""
+        """Mass matrix M (k,3,3), bias h (k,3) and the ArmState at (p, v)."""
         c = self._cache
         st = self._arm_state(pts)
-        jac, tangent = st.jacobian, st.elbow_tangent
         qd, gamma = self._velocity_terms(st, vel)
         inertia, cross = c['arm_inertia'], c['cross_mass']
+        jac, tangent = st.jacobian, st.elbow_tangent
         # M = m_p' I + sum_i [I_i J_i J_i^T + x_i (B_i' J_i^T + J_i B_i'^T)]
-        jj = np.einsum('n,kni,knj->kij', inertia, jac, jac)
-        bj = np.einsum('n,kni,knj->kij', cross, tangent, jac)
-        mass = jj + bj + np.swapaxes(bj, 1, 2)
-        mass += c['kinetic_platform_mass'] * np.eye(3)
-        # h = sum_i [x_i (B_i'' qd_i^2 + B_i' gamma_i) + J_i I_i gamma_i] + G(p)
-        g = self.gravity
-        arm_force = inertia * gamma - c['gravity_arm_mass'] * (tangent @ g)
-        bias = (np.einsum('kn,knj->kj', cross * qd**2, st.elbow_curvature)
-                + np.einsum('kn,knj->kj', cross * gamma, tangent)
-                + np.einsum('kn,knj->kj', arm_force, jac)
-                - c['gravity_platform_mass'] * g)
-        return mass, bias, jac
+        jac_t = jac.transpose(0, 2, 1)
+        coupling = jac_t @ (cross[:, None] * tangent)
+        mass = jac_t @ (inertia[:, None] * jac) + coupling + coupling.transpose(0, 2, 1)
+        mass += c['kinetic_platform_mass_eye']
+        # h = sum_i [x_i (B_i'' qd_i^2 + B_i' gamma_i) + J_i f_i] - (m_p + sum m_r) g with
+        # f_i = I_i gamma_i - (m_c r_c / l1 + m_e + m_r) g . B_i'.  Horizontally B_i'' and B_i'
+        # both point along the arm's radial direction, so the first sum is a radial magnitude
+        # times (cos a_i, sin a_i) plus a vertical part.
+        g = c['gravity_components']
+        arm_force = inertia * gamma - c['gravity_arm_mass'] * (
+            -st.l1_sin * (st.cos * g[0] + st.sin * g[1]) - st.l1_cos * g[2])
+        radial = -cross * (qd * qd * st.l1_cos + gamma * st.l1_sin)
+        vertical = cross * (qd * qd * st.l1_sin - gamma * st.l1_cos)
+        # Sums over the arms as matrix products (far cheaper than reductions on small arrays).
+        bias = ((arm_force[:, None, :] @ jac)[:, 0, :] + radial @ c['radial_directions']
+                + vertical @ c['vertical_directions'] - c['gravity_platform_force'])
+        return mass, bias, st
 
     def mass_matrix(self, points):
         """Task-space mass matrix M(p), kg: (3,) -> (3, 3); (k, 3) -> (k, 3, 3).
@@ -400,7 +453,7 @@ class Robot:
         vel = np.broadcast_to(np.asarray(velocities, dtype=float), pts.shape)
         acc = np.broadcast_to(np.asarray(accelerations, dtype=float), pts.shape)
         mass, bias, _ = self._dynamics_terms(pts, vel)
-        wrench = np.einsum('kij,kj->ki', mass, acc) + bias
+        wrench = (mass @ acc[:, :, None])[:, :, 0] + bias
         if external_force is not None:
             wrench = wrench - np.asarray(external_force, dtype=float)
         return wrench[0] if single else wrench
@@ -408,9 +461,8 @@ class Robot:
     def gravity_wrench(self, points):
         """Static wrench that holds the platform still against gravity, N: W(p, 0, 0)."""
         pts, single = _as_points(points)
-        zero = np.zeros_like(pts)
-        wrench = self.task_wrench(pts, zero, zero)
-        return wrench[0] if single else wrench
+        _, bias, _ = self._dynamics_terms(pts, np.zeros_like(pts))
+        return bias[0] if single else bias
 
     def forward_dynamics(self, points, velocities, tau, external_force=None):
         """Platform acceleration pddot = M^-1 (J^T tau + F_ext - h(p, pdot)), m/s^2.
@@ -420,8 +472,8 @@ class Robot:
         pts, single = _as_points(points)
         vel = np.broadcast_to(np.asarray(velocities, dtype=float), pts.shape)
         tau = np.broadcast_to(np.asarray(tau, dtype=float), (pts.shape[0], self.n))
-        mass, bias, jac = self._dynamics_terms(pts, vel)
-        rhs = np.einsum('kni,kn->ki', jac, tau) - bias
+        mass, bias, st = self._dynamics_terms(pts, vel)
+        rhs = (tau[:, None, :] @ st.jacobian)[:, 0, :] - bias
         if external_force is not None:
             rhs = rhs + np.asarray(external_force, dtype=float)
         acc = np.linalg.solve(mass, rhs[..., None])[..., 0]
