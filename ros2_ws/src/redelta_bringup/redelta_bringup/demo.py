@@ -160,17 +160,21 @@ def write_outputs(out, run, robot, report, t, error):
     fig.tight_layout()
     fig.savefig(out / 'tracking_error.png', dpi=120)
     plt.close(fig)
-    fig, ax = plt.subplots(figsize=(8, 4.5))
+    # Top: torques in N m; bottom: each against its own motor's limit, so the limits are
+    # always on the scale (actuators of different sizes share one plot).
+    fig, (ax, ax_use) = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True)
     for i in range(n):
         line, = ax.plot(t, run.command[:, i], lw=0.8, label=robot.joint_names[i])
-        ax.axhline(robot.torque_max[i], color=line.get_color(), ls=':', lw=0.8)
-        ax.axhline(robot.torque_min[i], color=line.get_color(), ls=':', lw=0.8)
-    peak = np.nanmax(np.abs(run.command))
-    ax.set_ylim(-1.3 * max(peak, 1.0), 1.3 * max(peak, 1.0))
-    ax.set(xlabel='t [s]', ylabel='torque [N m]',
-           title='commanded torques (dotted: limits, may be off scale)')
+        limit = np.where(run.command[:, i] >= 0.0, robot.torque_max[i], -robot.torque_min[i])
+        ax_use.plot(t, 100.0 * run.command[:, i] / limit, lw=0.8, color=line.get_color())
+    ax.set(ylabel='torque [N m]', title='commanded torques')
     ax.legend(fontsize=7, ncol=n)
     ax.grid(alpha=0.3)
+    for bound in (100.0, -100.0):
+        ax_use.axhline(bound, color='k', ls='--', lw=0.8)
+    ax_use.set(xlabel='t [s]', ylabel='torque / limit [%]', ylim=(-110, 110),
+               title='against each motor\'s limit (dashed: +-100 %)')
+    ax_use.grid(alpha=0.3)
     fig.tight_layout()
     fig.savefig(out / 'torques.png', dpi=120)
     plt.close(fig)
