@@ -34,19 +34,12 @@ processed in chunks of ``chunk`` to bound memory.
 
 import numpy as np
 
+from .robot import _as_points as _points
+
 _METHODS = ('optimal', 'scaling')
 # A generator pair whose cross product is below this fraction of |g_i| |g_j| is (nearly)
 # parallel: it spans no facet.
 _PARALLEL_TOLERANCE = 1e-12
-
-
-def _points(points):
-    pts = np.asarray(points, dtype=float)
-    if pts.ndim == 1 and pts.shape[0] == 3:
-        return pts[None, :], True
-    if pts.ndim == 2 and pts.shape[1] == 3:
-        return pts, False
-    raise ValueError(f'points: expected shape (3,) or (k, 3), got {pts.shape}')
 
 
 def unit_directions(directions):

@@ -34,10 +34,6 @@ def run_node(factory, args=None, name='redelta node'):
         pass
     finally:
         if node is not None:
-            try:
-                node.shutdown_hook()
-            except Exception:
-                pass
             node.destroy_node()
         rclpy.try_shutdown()
     return code

@@ -295,9 +295,6 @@ class DistributorNode(Node):
             level, text = OK, 'running'
         self.diagnostics.publish(level, text, values, force=True)
 
-    def shutdown_hook(self):
-        pass
-
 
 def main(args=None):
     return run_node(DistributorNode, args, 'distributor')

@@ -82,9 +82,6 @@ class KinematicsNode(Node):
         self.diagnostics.publish(level, 'running' if level == OK else self.drops.last_reason,
                                  values, force=True)
 
-    def shutdown_hook(self):
-        pass
-
 
 def main(args=None):
     return run_node(KinematicsNode, args, 'kinematics')

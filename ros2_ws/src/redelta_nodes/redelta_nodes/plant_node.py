@@ -355,9 +355,6 @@ class PlantNode(Node):
             level, text = OK, 'running'
         self.diagnostics.publish(level, text, values, force=True)
 
-    def shutdown_hook(self):
-        pass
-
 
 def main(args=None):
     return run_node(PlantNode, args, 'plant')

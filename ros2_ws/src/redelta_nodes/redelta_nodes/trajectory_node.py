@@ -203,9 +203,6 @@ class TrajectoryNode(Node):
         self.diagnostics.publish(OK, 'finished' if done else 'running', self._values(),
                                  force=True)
 
-    def shutdown_hook(self):
-        pass
-
 
 def main(args=None):
     return run_node(TrajectoryNode, args, 'trajectory')
