@@ -211,8 +211,10 @@ def test_sim_time_stamp_is_the_clock_in_effect_when_sent(node, tmp_path):
     steps, t0, dt = 400, 7 * 10**9, 1_000_000
     try:
         wait_recorded(node, publishers, recorder)
-        spin_until(node, lambda: clock_pub.get_subscription_count() >= 1, 20.0,
-                   'recorder /clock subscription', [recorder])
+        # both ends of both /clock subscriptions matched, else the first samples may be lost
+        spin_until(node, lambda: clock_pub.get_subscription_count() >= 2 and all(
+            f'/clock: {kind} subscription matched 1' in recorder.output()
+            for kind in ('reliable', 'best effort')), 20.0, 'recorder /clock matched', [recorder])
         for k in range(steps):       # as fast as possible: the recorder falls behind
             t = t0 + k * dt
             clock_pub.publish(Clock(clock=Time(sec=t // 10**9, nanosec=t % 10**9)))

@@ -10,8 +10,9 @@ messages, and the stamp is the sim time in effect when the message was sent: the
 whose DDS source timestamp precedes the message's (``sim_stamp: source``, default; both source
 timestamps come from the host clock of the publishers, so the recorder's own scheduling delays
 cannot make a stamp late, and a message published in reaction to /clock k is stamped k), or
-the latest /clock received before it (``sim_stamp: reception``).  /clock is received best effort
-with a deep queue so that it matches any clock publisher, from the moment the recorder starts.
+the latest /clock received before it (``sim_stamp: reception``).  /clock is subscribed from
+the start, reliable and best effort (any publisher matches, none of a reliable one's samples
+is lost).
 
 Subscriptions: keep last ``queue_depth`` (default 1000), reliable unless a publisher offers only
 best effort, transient local if every publisher offers it (what ``ros2 bag record`` does).  The
@@ -26,12 +27,14 @@ Bad parameters or an output that cannot be created: error on stderr, nothing cre
 import signal
 import sys
 from bisect import bisect_right
+from collections import deque
 import time
 
 import rclpy
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 from rclpy.exceptions import ParameterException
 from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -45,6 +48,7 @@ from redelta_nodes.bag_support import (UnknownTypeError, bag_qos, message_class,
 EXIT_BAD_INPUT = 2
 CLOCK_TOPIC = '/clock'
 DRAIN_BATCH = 100             # messages taken per callback beyond the one handed out
+SETTLE_NS = 20_000_000        # sim time: a message waits at most this long for its /clock
 CLOCK_HISTORY = 10000         # /clock samples kept for stamping (10 s at 1 kHz)
 
 
@@ -78,7 +82,8 @@ class RecorderNode(Node):
         self.use_sim_time = bool(self.get_parameter('use_sim_time').value)
         self._clock_received = []   # DDS reception times (ns, system clock) of /clock ...
         self._clock_values = []     # ... and the sim times they carried
-        self._clock_sub = None
+        self._clock_subs = []
+        self._pending = deque()     # sim time: (DDS timestamp, arrival, handle, data) to stamp
         self._stamp_key = {'source': 'source_timestamp',
                            'reception': 'received_timestamp'}[p['sim_stamp']]
         self._recording_subs = {}    # topic -> subscription
@@ -90,13 +95,13 @@ class RecorderNode(Node):
         self.bag.open()   # raises BagError (nothing created) when the output is unusable
         try:
             if self.use_sim_time:
-                # First subscription of the node: handled before the others in every wake-up.
-                self._subscribe(CLOCK_TOPIC, 'rosgraph_msgs/msg/Clock', clock=True)
+                self._subscribe_clock()
             # wall-clock timers: under use_sim_time the node clock stands still until /clock
             steady = Clock(clock_type=ClockType.STEADY_TIME)
             self.create_timer(p['discovery_period'], self.discover, clock=steady)
             self.create_timer(p['flush_period'], self.bag.flush, clock=steady)
-            self.create_timer(0.25, lambda: None, clock=steady)   # wakes the spin loop
+            # wakes the spin loop; settles pending messages when nothing else arrives
+            self.create_timer(0.25, self.settle, clock=steady)
             self.discover()
         except BaseException:
             self.bag.abort()   # a recorder that failed at start leaves nothing behind
@@ -191,13 +196,12 @@ class RecorderNode(Node):
             self._warned.add(key)
             self.get_logger().warning(text)
 
-    def _subscribe(self, topic, msgtype, clock=False):
+    def _subscribe(self, topic, msgtype):
         cls = message_class(msgtype, topic)
         publishers = self.get_publishers_info_by_topic(topic)
         offered = [info.qos_profile for info in publishers]
         depth = self.params['queue_depth']
-        reliable = not clock and all(q.reliability == ReliabilityPolicy.RELIABLE
-                                     for q in offered)
+        reliable = all(q.reliability == ReliabilityPolicy.RELIABLE for q in offered)
         latched = bool(offered) and all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL
                                         for q in offered)
         qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
@@ -206,18 +210,11 @@ class RecorderNode(Node):
                          durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched
                                      else DurabilityPolicy.VOLATILE))
         type_hash = str(publishers[0].topic_type_hash) if publishers else None
-        handle = None
-        if clock:
-            # Recorded only when wanted; the subscription exists for the time stamps anyway.
-            if self.wanted(topic):
-                handle = self.bag.add_topic(topic, msgtype, [bag_qos(q) for q in offered],
-                                            type_hash)
-        else:
-            handle = self.bag.add_topic(topic, msgtype, [bag_qos(q) for q in offered], type_hash)
+        handle = self.bag.add_topic(topic, msgtype, [bag_qos(q) for q in offered], type_hash)
 
         def on_message(data, info, handle=handle, topic=topic, cls=cls):
             self.received += 1
-            self.bag.write(handle, self.receive_time(info), data)
+            self.store(handle, data, info)
             # Take what else is queued on this topic now: one executor round trip per message
             # costs far more than the write, and a backlog is cleared at once.
             sub = self._recording_subs[topic]
@@ -227,58 +224,119 @@ class RecorderNode(Node):
                     if taken is None:
                         break
                     self.received += 1
-                    self.bag.write(handle, self.receive_time(taken[1]), taken[0])
+                    self.store(handle, taken[0], taken[1])
+            self.settle()
 
-        def on_clock(data, info, handle=handle):
-            self._clock_sample(data, info, handle)
-
-        subscription = self.create_subscription(
-            cls, topic, on_clock if clock else on_message, qos, raw=True)
-        self._recording_subs[topic] = subscription
-        if clock:
-            self._clock_sub, self._clock_handle, self._clock_cls = subscription, handle, cls
-        if handle is not None or clock:
-            self._handles[topic] = handle
+        self._recording_subs[topic] = self.create_subscription(cls, topic, on_message, qos,
+                                                               raw=True)
+        self._handles[topic] = handle
         self.get_logger().info(f'recording {topic} ({msgtype}, '
                                f'{"reliable" if reliable else "best effort"}, depth {depth})')
 
-    # -- receive times --------------------------------------------------------------------
-    def _clock_sample(self, data, info, handle):
-        """One /clock message: remember (DDS source or reception time, sim time); record it
-        if wanted."""
+    # -- sim time ---------------------------------------------------------------------------
+    def _subscribe_clock(self):
+        """/clock from the start, twice: reliable (no sample lost from a reliable clock
+        publisher, the usual case) and best effort (matches any publisher, e.g. ros2 bag play
+        --clock); a sample that comes through both is used once.  Recorded when wanted."""
+        from rosgraph_msgs.msg import Clock as ClockMsg
+        self._clock_handle = None
+        if self.wanted(CLOCK_TOPIC):
+            self._clock_handle = self.bag.add_topic(CLOCK_TOPIC, 'rosgraph_msgs/msg/Clock')
+            self._handles[CLOCK_TOPIC] = self._clock_handle
+
+        def matched(kind):
+            return SubscriptionEventCallbacks(matched=lambda status: self.get_logger().info(
+                f'/clock: {kind} subscription matched {status.current_count} publisher(s)'))
+        self._clock_subs = [
+            self.create_subscription(
+                ClockMsg, CLOCK_TOPIC, lambda data, info, i=i: self._on_clock(data, info, i),
+                QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=self.params['queue_depth'],
+                           reliability=reliability), raw=True, event_callbacks=matched(kind))
+            for i, (kind, reliability) in enumerate((
+                ('reliable', ReliabilityPolicy.RELIABLE),
+                ('best effort', ReliabilityPolicy.BEST_EFFORT)))]
+        self._clock_latest = [-1, -1]    # newest time seen through each subscription
+        self._clock_seen = set()
+        self._clock_seen_order = deque()
+
+    def _on_clock(self, data, info, index):
+        self._clock_sample(data, info, index)
+        self.settle()
+
+    def _clock_sample(self, data, info, sub_index):
+        """One /clock sample: remember (DDS source or reception time, sim time), sorted by
+        time; record it if wanted."""
+        key = info.get(self._stamp_key) or 0
+        self._clock_latest[sub_index] = max(self._clock_latest[sub_index], key)
+        source = info.get('source_timestamp') or 0
+        if source:
+            if source in self._clock_seen:
+                return                      # the same sample through the other subscription
+            self._clock_seen.add(source)
+            self._clock_seen_order.append(source)
+            if len(self._clock_seen_order) > CLOCK_HISTORY:
+                self._clock_seen.discard(self._clock_seen_order.popleft())
         value = _clock_ns(data)
-        self._clock_received.append(info.get(self._stamp_key) or 0)
-        self._clock_values.append(value)
+        index = bisect_right(self._clock_received, key)
+        self._clock_received.insert(index, key)
+        self._clock_values.insert(index, value)
         if len(self._clock_values) > 2 * CLOCK_HISTORY:
             del self._clock_received[:CLOCK_HISTORY], self._clock_values[:CLOCK_HISTORY]
-        if handle is not None:
+        if self._clock_handle is not None:
             self.received += 1
-            self.bag.write(handle, value, data)
+            self.bag.write(self._clock_handle, value, data)
 
     def _drain_clock(self):
-        """Take every /clock message DDS already holds (the executor hands out one per
+        """Take every /clock sample DDS already holds (the executor hands out one per
         subscription per wake-up, so the clock queue may lag behind another topic's).  Uses
         the subscription handle as rclpy's executor does (rclpy 7.1)."""
-        sub = self._clock_sub
-        with sub.handle:
-            while (taken := sub.handle.take_message(self._clock_cls, True)) is not None:
-                self._clock_sample(taken[0], taken[1], self._clock_handle)
+        from rosgraph_msgs.msg import Clock as ClockMsg
+        for i, sub in enumerate(self._clock_subs):
+            with sub.handle:
+                while (taken := sub.handle.take_message(ClockMsg, True)) is not None:
+                    self._clock_sample(taken[0], taken[1], i)
 
-    def receive_time(self, info):
-        """Receive time (ns) of a message on the node clock.
+    def _clock_certain_until(self):
+        """Every /clock sample up to this time has arrived: samples of one publisher arrive in
+        order through one subscription, and the reliable one loses none (the best-effort one
+        only counts when no reliable publisher is matched)."""
+        reliable = self._clock_subs[0]
+        return self._clock_latest[0 if reliable.get_publisher_count() else 1]
+
+    def store(self, handle, data, info):
+        """Write one message stamped with its receive time on the node clock (ns).
 
         Wall clock: the DDS reception time (system clock, which the node's ROS clock is without
-        sim time).  Sim time: the /clock value in effect when the message was sent
-        (``sim_stamp: source``) or received (``reception``), by DDS timestamps, independent of
-        the order in which the executor hands out callbacks."""
+        sim time), written at once.  Sim time: the /clock value in effect when the message was
+        sent (``sim_stamp: source``) or received (``reception``), found by DDS timestamps, so
+        independent of the order in which the executor hands out callbacks.  The message waits
+        in ``_pending`` until that value is certain: until a /clock stamped after it arrived
+        (/clock samples of one publisher arrive in order, and /clock may travel a moment
+        longer than the message did) or SETTLE_NS of wall time passed."""
         if not self.use_sim_time:
-            return info.get('received_timestamp') or self.get_clock().now().nanoseconds
-        received = info.get(self._stamp_key) or 0
+            self.bag.write(handle, info.get('received_timestamp')
+                           or self.get_clock().now().nanoseconds, data)
+            return
+        self._pending.append((info.get(self._stamp_key) or 0, time.monotonic_ns(), handle,
+                              data))
+
+    def settle(self, everything=False):
+        """Write the pending sim-time messages whose stamp is certain (all with
+        ``everything``)."""
+        if not self._pending:
+            return
         self._drain_clock()
-        if not received:
-            return self._clock_values[-1] if self._clock_values else 0
-        index = bisect_right(self._clock_received, received)
-        return self._clock_values[index - 1] if index else 0
+        latest = self._clock_certain_until()
+        now = time.monotonic_ns()
+        pending = self._pending
+        while pending:
+            sent, arrival, handle, data = pending[0]
+            if not (everything or sent < latest or now - arrival > SETTLE_NS):
+                break
+            pending.popleft()
+            index = bisect_right(self._clock_received, sent) if sent else \
+                len(self._clock_values)
+            self.bag.write(handle, self._clock_values[index - 1] if index else 0, data)
 
 
 def main(args=None):
@@ -303,6 +361,7 @@ def main(args=None):
             while not stop and rclpy.ok():
                 executor.spin_once()
         except BaseException:
+            node.settle(everything=True)
             node.bag.close()   # keep what was recorded as a complete bag, then report
             raise
         # Drain: keep taking messages until none came for 0.2 s (at most 3 s).
@@ -314,6 +373,7 @@ def main(args=None):
                 quiet_since, last = time.monotonic(), node.received
             elif time.monotonic() - quiet_since > 0.2:
                 break
+        node.settle(everything=True)
         node.bag.close()
         node.get_logger().info(f'bag {node.params["output"]} closed: '
                                f'{node.bag.message_count} messages')
