@@ -87,6 +87,7 @@ class RecorderNode(Node):
         self._stamp_key = {'source': 'source_timestamp',
                            'reception': 'received_timestamp'}[p['sim_stamp']]
         self._recording_subs = {}    # topic -> subscription
+        self._takers = []           # (subscription, message class, bag handle)
         self._handles = {}          # topic -> bag handle
         self._warned = set()
         self.received = 0
@@ -212,12 +213,25 @@ class RecorderNode(Node):
         type_hash = str(publishers[0].topic_type_hash) if publishers else None
         handle = self.bag.add_topic(topic, msgtype, [bag_qos(q) for q in offered], type_hash)
 
-        def on_message(data, info, handle=handle, topic=topic, cls=cls):
+        def on_message(data, info, handle=handle):
             self.received += 1
             self.store(handle, data, info)
-            # Take what else is queued on this topic now: one executor round trip per message
-            # costs far more than the write, and a backlog is cleared at once.
-            sub = self._recording_subs[topic]
+            self.take_queued()
+            self.settle()
+
+        subscription = self.create_subscription(cls, topic, on_message, qos, raw=True)
+        self._recording_subs[topic] = subscription
+        self._takers.append((subscription, cls, handle))
+        self._handles[topic] = handle
+        self.get_logger().info(f'recording {topic} ({msgtype}, '
+                               f'{"reliable" if reliable else "best effort"}, depth {depth})')
+
+    def take_queued(self):
+        """Take what is queued on every recorded topic now (at most DRAIN_BATCH each), with
+        the subscription handles as rclpy's executor does (rclpy 7.1).  One executor
+        wake-up per message costs far more than writing it; this way one wake-up serves all
+        topics, and a backlog is cleared at once."""
+        for sub, cls, handle in self._takers:
             with sub.handle:
                 for _ in range(DRAIN_BATCH):
                     taken = sub.handle.take_message(cls, True)
@@ -225,13 +239,6 @@ class RecorderNode(Node):
                         break
                     self.received += 1
                     self.store(handle, taken[0], taken[1])
-            self.settle()
-
-        self._recording_subs[topic] = self.create_subscription(cls, topic, on_message, qos,
-                                                               raw=True)
-        self._handles[topic] = handle
-        self.get_logger().info(f'recording {topic} ({msgtype}, '
-                               f'{"reliable" if reliable else "best effort"}, depth {depth})')
 
     # -- sim time ---------------------------------------------------------------------------
     def _subscribe_clock(self):

@@ -1,0 +1,175 @@
+"""Bag benchmarks: recorder at 1 kHz on 8 topics (recorded / published, recorder CPU per
+message), replay timing at 1 kHz (lateness against the schedule), BagWriter / BagReader
+throughput.  Figures only; nothing is asserted."""
+
+import os
+import shutil
+import signal
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+TOPICS = 8
+RECORD_S = 3.0
+REPLAY_N = 2000
+
+
+def _environment():
+    os.environ.setdefault('ROS_DOMAIN_ID', str(150 + os.getpid() % 50))
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+
+
+def _start(name, ros_args, log):
+    from redelta_bringup.chain import find_executable
+    return subprocess.Popen([str(find_executable(name)), '--ros-args', *ros_args],
+                            stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+
+
+def _stop(proc):
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(10)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait(5)
+    return proc.returncode
+
+
+def _spin_until(node, predicate, timeout):
+    import rclpy
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        if time.monotonic() > deadline:
+            raise TimeoutError('benchmark condition not reached')
+        rclpy.spin_once(node, timeout_sec=0.01)
+
+
+def _cpu_seconds(pid):
+    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+def bench_recorder(node, work):
+    import rclpy
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rosbags.rosbag2 import Reader
+    from sensor_msgs.msg import JointState
+    qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+    pubs = [node.create_publisher(JointState, f'/bench/t{i}', qos) for i in range(TOPICS)]
+    bag = work / 'rec'
+    with open(work / 'recorder.log', 'w') as log:
+        proc = _start('recorder', ['-r', '__ns:=/bench', '-p', f'output:={bag}',
+                                   '-p', 'include_topics:=[""]'], log)
+        try:
+            _spin_until(node, lambda: all(p.get_subscription_count() for p in pubs), 30)
+            cpu0 = _cpu_seconds(proc.pid)
+            msg = JointState(name=['a', 'b', 'c', 'd'], position=[1.0] * 4, velocity=[2.0] * 4,
+                             effort=[3.0] * 4)
+            sent = [0]
+            count = int(RECORD_S * 1000)
+
+            def tick():
+                if sent[0] < count:
+                    for pub in pubs:
+                        pub.publish(msg)
+                    sent[0] += 1
+            timer = node.create_timer(0.001, tick)
+            start = time.monotonic()
+            _spin_until(node, lambda: sent[0] >= count, 120)
+            wall = time.monotonic() - start
+            node.destroy_timer(timer)
+            for pub in pubs:
+                pub.wait_for_all_acked(rclpy.duration.Duration(seconds=10))
+            cpu = _cpu_seconds(proc.pid) - cpu0
+        finally:
+            _stop(proc)
+    with Reader(bag) as reader:
+        recorded = reader.message_count
+    published = count * TOPICS
+    return {'topics': TOPICS, 'publish_rate_hz': count / wall, 'published': published,
+            'recorded': recorded, 'recorder_cpu_us_per_message': cpu / published * 1e6,
+            'recorder_cpu_share_of_one_core': cpu / wall}
+
+
+def bench_replay(node, work, rate):
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rclpy.serialization import serialize_message
+    from std_msgs.msg import Header
+    from redelta_core.bags import BagWriter
+    bag = work / f'replay_{rate}'
+    with BagWriter(bag) as writer:
+        handle = writer.add_topic('/bench/replayed', 'std_msgs/msg/Header')
+        for k in range(REPLAY_N):
+            writer.write(handle, 10**9 + k * 10**6, serialize_message(Header(frame_id=str(k))))
+    arrival = {}
+    # DDS reception time (system clock), so that the speed of this process's executor does
+    # not count as replay lateness
+    sub = node.create_subscription(
+        Header, '/bench/replayed',
+        lambda m, info: arrival.__setitem__(int(m.frame_id), info['received_timestamp']),
+        QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+    with open(work / f'replay_{rate}.log', 'w') as log:
+        proc = _start('replay', ['-p', f'bag:={bag}', '-p', f'rate:={rate}',
+                                 '-p', 'wait_for_subscribers:=1'], log)
+        try:
+            _spin_until(node, lambda: len(arrival) >= REPLAY_N, 60)
+        finally:
+            _stop(proc)
+    node.destroy_subscription(sub)
+    index = np.array(sorted(arrival))
+    times = np.array([arrival[k] for k in index], dtype=float)
+    # lateness against the schedule, relative to the earliest message (the common offset of
+    # start-up and transport is not the replay's timing error)
+    late = (times - times[0]) - index * 1e6 / rate
+    late -= late.min()
+    return {'rate': rate, 'messages': REPLAY_N, 'received': len(arrival),
+            'lateness_p50_us': float(np.percentile(late, 50) / 1e3),
+            'lateness_p99_us': float(np.percentile(late, 99) / 1e3),
+            'lateness_max_us': float(late.max() / 1e3)}
+
+
+def bench_core(work):
+    from redelta_core.bags import BagReader, BagWriter
+    data = bytes(200)
+    n = 100_000
+    start = time.perf_counter()
+    with BagWriter(work / 'core') as writer:
+        handle = writer.add_topic('/x', 'std_msgs/msg/String')
+        for k in range(n):
+            writer.write(handle, k, data)
+    write_s = time.perf_counter() - start
+    start = time.perf_counter()
+    count = sum(1 for _ in BagReader(work / 'core').messages())
+    read_s = time.perf_counter() - start
+    return {'messages': n, 'bytes_each': len(data), 'write_msgs_per_s': n / write_s,
+            'read_msgs_per_s': count / read_s}
+
+
+def run(output_dir):
+    _environment()
+    import rclpy
+    work = Path(tempfile.mkdtemp(prefix='bench_bags_'))
+    result = {}
+    own = not rclpy.ok()
+    if own:
+        rclpy.init()
+    node = rclpy.create_node('bench_bags')
+    try:
+        result['core'] = bench_core(work)
+        result['recorder'] = bench_recorder(node, work)
+        result['replay'] = [bench_replay(node, work, rate) for rate in (1.0, 2.0)]
+    finally:
+        node.destroy_node()
+        if own:
+            rclpy.try_shutdown()
+        shutil.rmtree(work, ignore_errors=True)
+    return result
+
+
+if __name__ == '__main__':
+    import json
+    print(json.dumps(run(Path('output/bench')), indent=2))
