@@ -107,11 +107,16 @@ def bench_replay(node, work, rate):
             writer.write(handle, 10**9 + k * 10**6, serialize_message(Header(frame_id=str(k))))
     arrival = {}
     # DDS reception time (system clock), so that the speed of this process's executor does
-    # not count as replay lateness
+    # not count as replay lateness; raw and a history deeper than the run, so that a slow
+    # reader never throttles the reliable writer
+
+    def on_message(data, info):
+        # Header CDR: 4 bytes encapsulation, 8 bytes stamp, uint32 length, frame_id (+ NUL)
+        size = int.from_bytes(data[12:16], 'little')
+        arrival[int(data[16:16 + size - 1])] = info['received_timestamp']
     sub = node.create_subscription(
-        Header, '/bench/replayed',
-        lambda m, info: arrival.__setitem__(int(m.frame_id), info['received_timestamp']),
-        QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+        Header, '/bench/replayed', on_message,
+        QoSProfile(depth=2 * REPLAY_N, reliability=ReliabilityPolicy.RELIABLE), raw=True)
     with open(work / f'replay_{rate}.log', 'w') as log:
         proc = _start('replay', ['-p', f'bag:={bag}', '-p', f'rate:={rate}',
                                  '-p', 'wait_for_subscribers:=1'], log)

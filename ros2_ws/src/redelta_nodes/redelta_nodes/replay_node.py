@@ -8,7 +8,7 @@ Timing.  A message received at bag time t is due ``(t - (bag_start + start_offse
 after playback starts (redelta_core.bags.playback_schedule); messages before the offset are
 skipped.
 - Wall clock (use_sim_time false): playback starts once every publisher has
-  ``wait_for_subscribers`` subscribers; a thread publishes each message at its due time.
+  ``wait_for_subscribers`` subscribers; the main thread publishes each message at its due time.
 - Sim time (use_sim_time true): the replay follows /clock.  Playback time is ``T - T0`` for a
   /clock reading T, with T0 the first /clock received (``sim_time_origin: first_clock``) or the
   bag time of the playback origin (``sim_time_origin: bag``: a message is released when /clock
@@ -136,9 +136,6 @@ class ReplayNode(Node):
             # wall-clock timer: the node clock stands still until /clock arrives
             self.create_timer(0.05, self._sim_poll,
                               clock=RosClock(clock_type=ClockType.STEADY_TIME))
-        else:
-            self._thread = threading.Thread(target=self._wall_playback, daemon=True)
-            self._thread.start()
 
     def _declare(self):
         def declare(name, value, description, ptype):
@@ -224,7 +221,10 @@ class ReplayNode(Node):
         self._release_until(self.latest_clock - self.clock_t0)
 
     # -- wall clock ---------------------------------------------------------------------------
-    def _wall_playback(self):
+    def wall_playback(self):
+        """Publish at the scheduled wall-clock times; returns when finished or stopped.  Runs
+        in the main thread with no executor spinning meanwhile (nothing to take: the wall-clock
+        replay subscribes to nothing), so no other Python work delays a message."""
         while not self.subscribers_ready():
             if self.stop_event.wait(0.02):
                 return
@@ -245,8 +245,14 @@ class ReplayNode(Node):
 def main(args=None):
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = threading.Event()
-    signal.signal(signal.SIGINT, lambda *_: stop.set())
-    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    stop.node = None
+
+    def on_signal(*_):
+        stop.set()
+        if stop.node is not None:
+            stop.node.stop_event.set()   # ends a wall-clock playback wait at once
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
     node = None
     try:
         try:
@@ -254,15 +260,17 @@ def main(args=None):
         except (ReplayError, BagError, ParameterException) as exc:
             print(f'replay: error: {exc}', file=sys.stderr)
             return EXIT_BAD_INPUT
+        stop.node = node
         executor = SingleThreadedExecutor()
         executor.add_node(node)
+        if not node.use_sim_time:
+            node.wall_playback()
         while not stop.is_set() and rclpy.ok():
-            executor.spin_once(timeout_sec=0.05)
             if node.finished.is_set() and node.params['exit_at_end']:
                 node.wait_acknowledged()
                 node.get_logger().info(f'replay finished: {node.published} messages')
                 break
-        node.stop_event.set()
+            executor.spin_once(timeout_sec=0.05)
         return 0
     finally:
         if node is not None:
