@@ -49,9 +49,12 @@ services:
   plant:
     <<: *node
     depends_on: [recorder, trajectory, kinematics, distributor]
+    # step 0 only once the distributor and the recorder listen (joint_states) and the
+    # recorder has platform_pose: the bag holds the whole run
     command: >-
       ros2 run redelta_nodes plant --ros-args --params-file config/nodes/plant.yaml
-      -p robot:=config/robots/4n-3.yaml
+      -p robot:=config/robots/4n-3.yaml -p wait_for_subscribers:=2
+      -p wait_for_pose_subscribers:=1
 
 networks:
   redelta:
