@@ -13,6 +13,7 @@ Unless set, ROS_DOMAIN_ID is private and discovery stays on localhost.
 
 import argparse
 import json
+import shutil
 import signal
 import sys
 import time
@@ -20,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .chain import ChainRun, chain_specs, find_config_dir, isolate_ros_environment
+from .chain import ChainRun, NodeSpec, chain_specs, find_config_dir, isolate_ros_environment
 
 SETTLE = 0.1    # s simulated after the last cycle
 
@@ -40,17 +41,26 @@ def parse_args(argv):
     parser.add_argument('--fail-time', type=float, default=0.0, help='failure time, s')
     parser.add_argument('--cycles', type=int, default=3, help='task cycles')
     parser.add_argument('--output', default='output/demo', help='output folder')
+    parser.add_argument('--no-bag', action='store_true',
+                        help='do not record the run as a rosbag2 bag (default: <output>/bag)')
     parser.add_argument('--timeout', type=float, default=120.0, help='wall-time limit, s')
     return parser.parse_args(argv)
 
 
 def node_specs(args, config, robot_path, task_path, start, steps):
-    """The processes of the demo.  The bag recorder of the bag engineer goes here as one more
-    NodeSpec (e.g. NodeSpec('recorder', config / 'nodes' / 'recorder.yaml',
-    {'output': str(out / 'bag'), 'use_sim_time': True})."""
-    return chain_specs(config, str(robot_path), str(task_path), args.cycles, args.method,
-                       args.weighting, args.payload, fail_actuator=args.fail_actuator,
-                       fail_time=args.fail_time, start=start, max_steps=steps)
+    """The processes of the demo; unless --no-bag, the bag recorder first (it records
+    <output>/bag, docs/readme/bags.md) and the plant waits for its subscriptions too."""
+    specs = chain_specs(config, str(robot_path), str(task_path), args.cycles, args.method,
+                        args.weighting, args.payload, fail_actuator=args.fail_actuator,
+                        fail_time=args.fail_time, start=start, max_steps=steps)
+    if not args.no_bag:
+        plant = next(s for s in specs if s.executable == 'plant')
+        plant.overrides['wait_for_subscribers'] += 1          # joint_states: + the recorder
+        plant.overrides['wait_for_pose_subscribers'] += 1     # platform_pose: + the recorder
+        specs.insert(0, NodeSpec('recorder', config / 'nodes' / 'recorder.yaml',
+                                 {'output': str(Path(args.output) / 'bag'),
+                                  'use_sim_time': True}))
+    return specs
 
 
 def analyse(run, robot, plan, dt, fail_time=None):
@@ -233,6 +243,8 @@ def main(argv=None):
     out = Path(args.output)
     specs = node_specs(args, config, robot_path.resolve(), task_path.resolve(), plan.start,
                        steps)
+    if not args.no_bag:
+        shutil.rmtree(out / 'bag', ignore_errors=True)   # the previous run's bag
     # SIGTERM behaves like Ctrl-C: the finally clause in ChainRun.run stops every process
     signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
     run = ChainRun(specs, robot.n, steps, out / 'logs', joint_names=robot.joint_names)
@@ -254,7 +266,7 @@ def main(argv=None):
     write_outputs(out, run, robot, report, t, error)
     print(summary(report))
     print(f'demo: wrote {out}/report.json, path.png, tracking_error.png, torques.png, '
-          'timeseries.npz/.csv, logs/')
+          'timeseries.npz/.csv, logs/' + ('' if args.no_bag else ', bag/'))
     return 0
 
 
