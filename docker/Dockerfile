@@ -1,7 +1,7 @@
 # redelta on a full ROS 2 Jazzy install (ros2 run / ros2 launch / ros2 bag work on the suite).
 #   docker build -f docker/Dockerfile -t redelta:jazzy .          (from the repository root)
 #   docker run --rm -it redelta:jazzy ros2 run redelta_nodes replay --ros-args -p bag:=...
-# See docs/readme/bags.md.
+# See README.md, "Container image for full ROS installs".
 FROM ros:jazzy
 
 SHELL ["/bin/bash", "-o", "pipefail", "-c"]
