@@ -210,8 +210,10 @@ def summary(report):
         f'{e:.3f}' for e in report['copper_energy_per_cycle_j']) + ' J')
     lines.append(f"  QP solve time          p50 {report['qp_solve_time_p50_us']} us, p99 "
                  f"{report['qp_solve_time_p99_us']} us")
-    lines.append(f"  missed deadlines       {report['missed_deadlines']} (plant step > 1 ms "
-                 f"wall; step p50 {report['plant_step_wall_p50_us']} us)")
+    missed = report['missed_deadlines']
+    missed = 'n/a' if missed is None else f"{missed:.0f} of {report['steps']} steps"
+    lines.append(f"  missed deadlines       {missed} (plant step > 1 ms wall; step p50 "
+                 f"{report['plant_step_wall_p50_us']} us)")
     lines.append(f"  real-time factor       {report['real_time_factor']:.3f}")
     return '\n'.join(lines)
 
