@@ -200,8 +200,11 @@ def summary(report):
     if 'tracking_error_max_mm_after_transient' in report:
         after = report['tracking_error_max_mm_after_transient']
         transient = report['tracking_error_max_mm_transient']
-        lines.append(f'  after failure          max {after} mm (transient max {transient:.3f} '
-                     f"mm); detected {report['detected_failures']}")
+        after = 'n/a' if after is None else f'{after:.4f}'
+        detected = report['detected_failures'] or 'none (the failed motor carried too little '\
+            'torque to tell)'
+        lines.append(f'  after failure          max {after} mm after the transient (transient '
+                     f'max {transient:.3f} mm); failed actuators detected: {detected}')
     for i, (peak, lim) in enumerate(zip(report['torque_peak_commanded_nm'],
                                         report['torque_limit_nm'])):
         lines.append(f'  actuator {i}: peak torque {peak:8.3f} N m of {lim:6.1f} '
