@@ -32,6 +32,13 @@ def run_node(factory, args=None, name='redelta node'):
         code = 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:
+        # Under load SIGINT can shut the context down between the wait set reporting a
+        # message and the executor taking it; rclpy then raises from take_message
+        # (RuntimeError, "Unable to convert call argument"; cf. ros/joint_state_publisher#117).
+        # After a requested shutdown that is a clean stop, anything else is a real failure.
+        if rclpy.ok():
+            raise
     finally:
         if node is not None:
             node.destroy_node()
