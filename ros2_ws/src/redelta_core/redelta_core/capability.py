@@ -148,16 +148,7 @@ def force_capability(robot, points, directions, method='optimal', gravity=False,
     Returns (k, m) N ((m,) for one point); NaN where the point is unreachable, 0 where the
     bias alone exceeds the torque limits.
     """
-    _check_method(method)
-    pts, single = _points(points)
-    dirs = unit_directions(directions)
-    lower = np.asarray(robot.torque_min, dtype=float)
-    upper = np.asarray(robot.torque_max, dtype=float)
-    out = np.full((pts.shape[0], dirs.shape[0]), np.nan)
-    kernel = _optimal if method == 'optimal' else _scaling
-    for rows, jac, bias in _chunks(robot, pts, gravity, chunk):
-        out[rows] = kernel(jac, lower, upper, bias, dirs)
-    return out[0] if single else out
+    return _evaluate(robot, points, directions, method, gravity, chunk, isotropic=False)
 
 
 def isotropic_force(robot, points, method='optimal', gravity=False, chunk=20000):
@@ -178,6 +169,12 @@ def capability_profile(robot, points, directions, method='optimal', gravity=Fals
                        chunk=20000):
     """:func:`force_capability` and :func:`isotropic_force` in one pass (shared Jacobians
     and facets): returns (forces (k, m), isotropic (k,)) N, conventions as there."""
+    return _evaluate(robot, points, directions, method, gravity, chunk, isotropic=True)
+
+
+def _evaluate(robot, points, directions, method, gravity, chunk, isotropic):
+    """Run the method's kernel over the reachable points in chunks: forces (k, m), and with
+    ``isotropic`` also the isotropic force (k,); NaN rows for unreachable points."""
     _check_method(method)
     pts, single = _points(points)
     dirs = unit_directions(directions)
@@ -187,7 +184,10 @@ def capability_profile(robot, points, directions, method='optimal', gravity=Fals
     iso = np.full(pts.shape[0], np.nan)
     kernel = _optimal if method == 'optimal' else _scaling
     for rows, jac, bias in _chunks(robot, pts, gravity, chunk):
-        forces[rows], iso[rows] = kernel(jac, lower, upper, bias, dirs, isotropic=True)
+        if isotropic:
+            forces[rows], iso[rows] = kernel(jac, lower, upper, bias, dirs, isotropic=True)
+        else:
+            forces[rows] = kernel(jac, lower, upper, bias, dirs)
     if single:
-        return forces[0], iso[0]
-    return forces, iso
+        forces, iso = forces[0], iso[0]
+    return (forces, iso) if isotropic else forces
