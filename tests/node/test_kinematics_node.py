@@ -4,8 +4,9 @@ every malformed or unreachable reference dropped with a reason."""
 
 import numpy as np
 import pytest
-from node_support import CONFIG, DiagnosticsCollector, ros_node_fixture, start_node  # noqa: F401
-from ros_support import spin_until
+from node_support import (CONFIG, NODES, DiagnosticsCollector, ros_node_fixture,  # noqa: F401
+                          start_node)
+from ros_support import NodeProcess, spin_until
 
 from redelta_core import load_robot
 
@@ -85,3 +86,31 @@ def test_bad_reference_dropped(ros_node, kin, kind, reason):
                f'diagnostic {reason!r}', [kin['proc']])
     assert len(kin['joints']) == n0
     assert kin['proc'].alive()
+
+
+def test_single_threaded_executor_gives_the_same_outputs(ros_node, kin, tmp_path):
+    """executor: single_threaded (rclpy's wait-set executor instead of the default
+    EventsExecutor) serves the same topics with the same results, and stops cleanly."""
+    from sensor_msgs.msg import JointState
+    from trajectory_msgs.msg import MultiDOFJointTrajectory
+    from redelta_nodes import qos
+    joints = []
+    ros_node.create_subscription(JointState, '/classic/joint_reference', joints.append,
+                                 qos.STREAM)
+    pub = ros_node.create_publisher(MultiDOFJointTrajectory, '/classic/reference', qos.STREAM)
+    proc = NodeProcess('redelta_nodes', 'kinematics', log_dir=tmp_path, label='classic',
+                       ros_args=['--params-file', str(NODES / 'kinematics.yaml'),
+                                 '-p', 'executor:=single_threaded',
+                                 '-r', '__ns:=/classic']).start()
+    try:
+        spin_until(ros_node, lambda: pub.get_subscription_count() > 0, 20.0, 'classic sub',
+                   [proc])
+        p, v = np.array([0.02, 0.04, -0.7]), np.array([0.1, -0.3, 0.2])
+        pub.publish(reference(p, v, np.zeros(3)))
+        spin_until(ros_node, lambda: joints, 10.0, 'classic joint_reference', [proc])
+        np.testing.assert_allclose(joints[-1].position, ROBOT.inverse_kinematics(p),
+                                   rtol=0, atol=1e-12)
+        np.testing.assert_allclose(joints[-1].velocity, ROBOT.jacobian(p) @ v, rtol=0,
+                                   atol=1e-12)
+    finally:
+        assert proc.stop() == 0, proc.output()

@@ -122,6 +122,7 @@ def test_lockstep_plant(ros_node, io, tmp_path):
     ('initial_position:=[0.0,0.0,-2.0]', 'initial_position'),
     ('failed_actuators:=[7]', 'outside'),
     ('rate:=0.0', 'rate'),
+    ('executor:=multi', 'executor'),
 ])
 def test_bad_start_parameters_exit_cleanly(tmp_path, override, why):
     plant = start_node('plant', tmp_path, [override])

@@ -18,6 +18,7 @@ import numpy as np
 
 NS = 1_000_000_000
 NODES = ('plant', 'distributor', 'kinematics', 'trajectory')
+CHECK_PERIOD = 0.02     # s between the monitor's liveness and progress checks
 
 
 def isolate_ros_environment(env=None):
@@ -145,11 +146,12 @@ class ChainRun:
     """Start ``specs`` as processes, record the topics, stop everything on exit.
 
     ``steps``: record until the plant's platform_pose of step ``steps - 1`` arrived (lockstep)
-    or for ``steps`` periods of wall time (real time).
+    or for ``steps`` periods of wall time (real time).  ``executor``: the monitor's rclpy
+    executor ('events' or 'single_threaded', as the nodes' ``executor`` parameter).
     """
 
     def __init__(self, specs, n_joints, steps, log_dir, rate=1000.0, lockstep=True,
-                 env=None, on_node=None, joint_names=None):
+                 env=None, on_node=None, joint_names=None, executor='events'):
         self.specs = specs
         self.n = n_joints
         self.steps = int(steps)
@@ -157,6 +159,7 @@ class ChainRun:
         self.log_dir.mkdir(parents=True, exist_ok=True)
         self.dt_ns = int(round(NS / rate))
         self.lockstep = lockstep
+        self.executor = executor
         self.env = dict(isolate_ros_environment(dict(os.environ) if env is None else env))
         self.env.setdefault('PYTHONUNBUFFERED', '1')
         self.processes = []
@@ -197,10 +200,14 @@ class ChainRun:
         def on_pose(data):
             self.raw['pose'].append(data)
             self._pose_count += 1
+            if self._pose_count == 1:
+                self.wall['first_pose'] = time.monotonic()
             if self._pose_count % 50 == 1 or self.last_pose_step >= self.steps - 60:
                 msg = deserialize_message(data, PoseStamped)
                 k = (msg.header.stamp.sec * NS + msg.header.stamp.nanosec) // self.dt_ns
                 self.last_pose_step = max(self.last_pose_step, k)
+                if self.last_pose_step >= self.steps and 'last_pose' not in self.wall:
+                    self.wall['last_pose'] = time.monotonic()
 
         def on_diag(msg):
             for status in msg.status:
@@ -280,42 +287,44 @@ class ChainRun:
     def run(self, timeout=120.0, settle_diagnostics=True):
         """Start, record until done (or ``timeout`` s wall), stop.  Returns self."""
         import rclpy
-        from rclpy.executors import SingleThreadedExecutor
+        from redelta_nodes.common import make_executor
         os.environ.update({k: self.env[k] for k in ('ROS_DOMAIN_ID',
                                                     'ROS_AUTOMATIC_DISCOVERY_RANGE')})
         own_context = not rclpy.ok()
         if own_context:
             rclpy.init()
         node = self._make_monitor()
-        executor = SingleThreadedExecutor()
+        executor = make_executor(self.executor)
         executor.add_node(node)
         try:
             self.start()
             deadline = time.monotonic() + timeout
             self.wall['start'] = time.monotonic()
-            first_seen = None
             pose_subscribed = False
+            next_check = 0.0
             while self.last_pose_step < self.steps:
                 executor.spin_once(timeout_sec=0.05)
+                now = time.monotonic()
+                if now < next_check:
+                    continue        # the bookkeeping below costs more than a message
+                next_check = now + CHECK_PERIOD
                 if not pose_subscribed and all(sub.get_publisher_count() > 0
                                                for sub in self._matched):
                     self._pose_subscription()
                     pose_subscribed = True
-                if first_seen is None and (self.last_pose_step >= 0 or
-                                           (not self.lockstep and self._pose_count)):
-                    first_seen = time.monotonic()
                 if self.on_node is not None:
                     self.on_node(self, node)
-                if not self.lockstep and first_seen is not None and \
-                        time.monotonic() - first_seen > self.steps * self.dt_ns / NS:
+                first = self.wall.get('first_pose')
+                if not self.lockstep and first is not None and \
+                        now - first > self.steps * self.dt_ns / NS:
                     break
                 self.check_alive()
-                if time.monotonic() > deadline:
+                if now > deadline:
                     raise TimeoutError(f'chain reached step {self.last_pose_step} of '
                                        f'{self.steps} within {timeout} s; logs in '
                                        f'{self.log_dir}')
-            self.wall['first_step'] = first_seen
-            self.wall['last_step'] = time.monotonic()
+            self.wall['first_step'] = self.wall.get('first_pose')
+            self.wall['last_step'] = self.wall.get('last_pose', time.monotonic())
             if settle_diagnostics:
                 # one more round of the periodic diagnostics (every 0.5 s) after the end
                 until = time.monotonic() + 1.2

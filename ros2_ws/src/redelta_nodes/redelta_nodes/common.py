@@ -9,24 +9,58 @@ from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
 from . import qos
-from .parameters import StartupError
+from .parameters import Spec, StartupError, one_of
 
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
 STEADY = Clock(clock_type=ClockType.STEADY_TIME)
 
 
+EXECUTORS = ('events', 'single_threaded')
+
+
+def executor_spec():
+    """The ``executor`` parameter of every control node (read at start)."""
+    return Spec('executor', 'events', "rclpy executor of the process: 'events' (rclpy's "
+                "EventsExecutor: callbacks dispatched from C++, about 3x less overhead per "
+                "message at 1 kHz) or 'single_threaded' (rclpy's classic wait-set executor)",
+                read_only=True, check=one_of(*EXECUTORS))
+
+
+def make_executor(kind):
+    """An executor of ``kind`` (one of EXECUTORS)."""
+    if kind == 'events':
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor()
+    return SingleThreadedExecutor()
+
+
+def spin(executor, kind):
+    """Spin until shutdown.  The EventsExecutor's own spin() of rclpy 7.1 hangs without
+    firing timers (seen here with a single steady timer), so it is driven by spin_once, which
+    returns on every event and on shutdown (the context wakes it)."""
+    if kind == 'events':
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+    else:
+        executor.spin()
+
+
 def run_node(factory, args=None, name='redelta node'):
-    """rclpy.init, build the node with ``factory()``, spin a SingleThreadedExecutor until
-    SIGINT/shutdown.  A StartupError is logged as one clear line and the process exits with
-    status 2 (no traceback)."""
+    """rclpy.init, build the node with ``factory()``, spin the executor its ``executor``
+    parameter names (SingleThreadedExecutor for nodes without one) until SIGINT/shutdown.
+    A StartupError is logged as one clear line and the process exits with status 2 (no
+    traceback)."""
     rclpy.init(args=args)
     node = None
     code = 0
     try:
         node = factory()
-        executor = SingleThreadedExecutor()
+        params = getattr(node, 'params', None)
+        kind = params['executor'] if params is not None and 'executor' in params.specs \
+            else 'single_threaded'
+        executor = make_executor(kind)
         executor.add_node(node)
-        executor.spin()
+        spin(executor, kind)
     except StartupError as exc:
         print(f'[{name}] cannot start: {exc}', file=sys.stderr, flush=True)
         code = 2

@@ -30,7 +30,7 @@ def ns_to_stamp(ns, out=None):
 
 def _finite(values, field):
     arr = np.asarray(values, dtype=float)
-    if not np.all(np.isfinite(arr)):
+    if not np.isfinite(arr).all():
         raise MessageError(f'{field}: non-finite value in {np.round(arr, 6).tolist()}')
     return arr
 

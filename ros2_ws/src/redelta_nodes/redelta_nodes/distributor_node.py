@@ -34,7 +34,8 @@ from redelta_core.control import ActuatorFailureDetector, StateEstimator, TaskSp
 from redelta_core.distribution import DistributionStatus, TorqueDistributor
 
 from . import qos
-from .common import ERROR, OK, STEADY, WARN, Diagnostics, DropCounter, ThrottledLog, run_node
+from .common import (ERROR, OK, STEADY, WARN, Diagnostics, DropCounter, ThrottledLog,
+                     executor_spec, run_node)
 from .conversions import JointStateReader, MessageError, read_reference, read_wrench, stamp_ns
 from .parameters import ParameterSet, Spec, StartupError, load_robot_parameter, one_of
 
@@ -65,6 +66,7 @@ def parameter_specs():
              (0.01, 10.0)),
         Spec('failure_min_effort', 1.0, 'commands below this |torque| (N m) say nothing about '
              'a failure', (0.001, 1000.0)),
+        executor_spec(),
     ]
 
 

@@ -16,7 +16,7 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 from redelta_core import UnreachableError
 
 from . import qos
-from .common import OK, STEADY, WARN, Diagnostics, DropCounter, run_node
+from .common import OK, STEADY, WARN, Diagnostics, DropCounter, executor_spec, run_node
 from .conversions import BASE_FRAME, MessageError, read_reference, set_vector3
 from .parameters import ParameterSet, Spec, load_robot_parameter
 
@@ -29,6 +29,7 @@ def parameter_specs():
              (0.0, 100.0), read_only=True),
         Spec('lockstep', True, 'lockstep QoS (deep, transient-local) or real-time QoS (newest '
              'sample only)', read_only=True),
+        executor_spec(),
     ]
 
 

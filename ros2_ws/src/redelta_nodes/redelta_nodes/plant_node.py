@@ -31,7 +31,8 @@ from redelta_core import UnreachableError
 from redelta_core.simulation import Friction, PlantSimulator, safe_stop_torque
 
 from . import qos
-from .common import ERROR, OK, STEADY, WARN, Diagnostics, DropCounter, ThrottledLog, run_node
+from .common import (ERROR, OK, STEADY, WARN, Diagnostics, DropCounter, ThrottledLog,
+                     executor_spec, run_node)
 from .conversions import (BASE_FRAME, JointStateReader, MessageError, ns_to_stamp, read_wrench,
                           set_vector3, stamp_ns)
 from .parameters import ParameterSet, Spec, StartupError, finite_vector, load_robot_parameter
@@ -83,6 +84,7 @@ def parameter_specs():
              read_only=True),
         Spec('wait_for_pose_subscribers', 0, 'lockstep: do not start before platform_pose '
              'has this many subscribers', (0, 100), read_only=True),
+        executor_spec(),
     ]
 
 
@@ -245,10 +247,6 @@ class PlantNode(Node):
 
     def _publish_state(self, resend=False):
         ns = self.sim.steps * self.dt_ns
-        if self.clock_pub is not None and (
-                resend or self.sim.steps % self.params['clock_period_steps'] == 0):
-            ns_to_stamp(ns, self.clock_msg.clock)
-            self.clock_pub.publish(self.clock_msg)
         stamp = ns_to_stamp(ns) if self.lockstep else self.get_clock().now().to_msg()
         meas = self.sim.measure()
         js = self.state_msg
@@ -257,7 +255,13 @@ class PlantNode(Node):
         js.velocity = meas.velocity.tolist()
         js.effort = meas.effort.tolist()
         self.published_wall = time.perf_counter()
+        # joint_states first: the distributor's answer to it is the critical path of a
+        # lockstep step; the trajectory runs ahead of /clock and the pose is for recording.
         self.state_pub.publish(js)
+        if self.clock_pub is not None and (
+                resend or self.sim.steps % self.params['clock_period_steps'] == 0):
+            ns_to_stamp(ns, self.clock_msg.clock)
+            self.clock_pub.publish(self.clock_msg)
         pose = self.pose_msg
         pose.header.stamp = stamp
         set_vector3(pose.pose.position, self.sim.position)

@@ -23,7 +23,7 @@ from redelta_core import RobotConfigError
 from redelta_core.trajectory import MotionLimits, MotionPlan, TrajectoryError, load_task
 
 from . import qos
-from .common import OK, WARN, Diagnostics, DropCounter, run_node
+from .common import OK, WARN, Diagnostics, DropCounter, executor_spec, run_node
 from .conversions import MessageError, fill_reference, make_reference, read_point, stamp_ns
 from .parameters import (ParameterSet, Spec, StartupError, finite_vector, load_robot_parameter,
                          resolve_config)
@@ -58,6 +58,7 @@ def parameter_specs():
              check=finite_vector(positive=True)),
         Spec('reachability_margin', 0.02, 'a target is accepted when reachable with this '
              'margin (sin of the arm-forearm angle)', (0.0, 0.5)),
+        executor_spec(),
     ]
 
 
