@@ -1,7 +1,9 @@
 """The four-process node chain: real-time factor in lockstep at 1 kHz and end-to-end latency
 (reference published by the trajectory node -> command received by the plant) in real-time
 mode at 1 kHz.  Nodes are the installed executables, one process each, plus the recording
-monitor of redelta_bringup.chain in this process (as in the demo)."""
+monitor of redelta_bringup.chain in this process (as in the demo).  Lockstep runs the
+default configuration and, side by side, each tuning undone alone (/clock every step,
+rclpy's single-threaded executor), with the CPU time of every process per simulated step."""
 
 import tempfile
 import time
@@ -14,6 +16,14 @@ from redelta_core import load_robot
 from redelta_core.trajectory import load_task, plan_task
 
 CYCLES = 2
+_CLASSIC = {'executor': 'single_threaded'}
+# label -> chain_specs extra overrides
+LOCKSTEP_VARIANTS = {
+    'default': {},
+    'clock_every_step': {'plant': {'clock_period_steps': 1}},
+    'single_threaded_executor': {node: dict(_CLASSIC) for node in
+                                 ('plant', 'distributor', 'kinematics', 'trajectory')},
+}
 REAL_TIME_SECONDS = 4.0
 
 
@@ -36,26 +46,33 @@ def run(output_dir):
     logs = Path(tempfile.mkdtemp(prefix='bench_chain_'))
     result = {'robot': robot.name, 'rate_hz': 1000.0, 'cycles': CYCLES}
 
-    # lockstep: simulated time / wall time between the first and the last recorded step
-    specs = chain_specs(config, str(robot_path), str(task_path), CYCLES, start=plan.start,
-                        max_steps=steps)
-    lock = ChainRun(specs, robot.n, steps, logs / 'lockstep',
-                    joint_names=robot.joint_names).run(timeout=600.0)
-    plant = lock.diagnostics.get('delta/plant', {}).get('values', {})
-    dist = lock.diagnostics.get('delta/distributor', {}).get('values', {})
-    error = np.linalg.norm(lock.pose - lock.reference, axis=1)
-    result['lockstep'] = {
-        'steps': steps, 'simulated_s': steps * 1e-3, 'wall_s': lock.wall_duration,
-        'real_time_factor': steps * 1e-3 / lock.wall_duration,
-        'real_time_factor_plant': _num(plant, 'real_time_factor'),
-        'step_wall_p50_us': _num(plant, 'step_wall_p50_us'),
-        'step_wall_p99_us': _num(plant, 'step_wall_p99_us'),
-        'plant_step_compute_p50_us': _num(plant, 'step_compute_p50_us'),
-        'distributor_compute_p50_us': _num(dist, 'compute_time_p50_us'),
-        'qp_solve_p50_us': _num(dist, 'solve_time_p50_us'),
-        'qp_solve_p99_us': _num(dist, 'solve_time_p99_us'),
-        'max_tracking_error_mm': float(np.nanmax(error) * 1e3),
-    }
+    # lockstep: simulated time / wall time between the first and the last recorded step.
+    # The default configuration first, then each change alone, side by side in this run.
+    result['lockstep'] = {}
+    for label, extra in LOCKSTEP_VARIANTS.items():
+        specs = chain_specs(config, str(robot_path), str(task_path), CYCLES, start=plan.start,
+                            max_steps=steps, extra=extra)
+        lock = ChainRun(specs, robot.n, steps, logs / f'lockstep_{label}',
+                        joint_names=robot.joint_names,
+                        executor=extra.get('plant', {}).get('executor', 'events')
+                        ).run(timeout=600.0)
+        plant = lock.diagnostics.get('delta/plant', {}).get('values', {})
+        dist = lock.diagnostics.get('delta/distributor', {}).get('values', {})
+        error = np.linalg.norm(lock.pose - lock.reference, axis=1)
+        result['lockstep'][label] = {
+            'overrides': extra,
+            'steps': steps, 'simulated_s': steps * 1e-3, 'wall_s': lock.wall_duration,
+            'real_time_factor': steps * 1e-3 / lock.wall_duration,
+            'real_time_factor_plant': _num(plant, 'real_time_factor'),
+            'step_wall_p50_us': _num(plant, 'step_wall_p50_us'),
+            'step_wall_p99_us': _num(plant, 'step_wall_p99_us'),
+            'plant_step_compute_p50_us': _num(plant, 'step_compute_p50_us'),
+            'distributor_compute_p50_us': _num(dist, 'compute_time_p50_us'),
+            'qp_solve_p50_us': _num(dist, 'solve_time_p50_us'),
+            'qp_solve_p99_us': _num(dist, 'solve_time_p99_us'),
+            'cpu_ms_per_step': {k: round(v, 4) for k, v in lock.cpu_per_step().items()},
+            'max_tracking_error_mm': float(np.nanmax(error) * 1e3),
+        }
 
     # real time: wall-clock stepping; latency measured by the plant on receipt.  1 kHz is the
     # target; 200 Hz shows the latency of the chain when it is not overloaded.

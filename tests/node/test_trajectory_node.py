@@ -66,6 +66,9 @@ def test_runs_ahead_of_the_clock_and_matches_the_plan(ros_node, traj):
         np.testing.assert_allclose(got[k][0], p, atol=1e-15)
         np.testing.assert_allclose(got[k][1], v, atol=1e-15)
     assert got[30][1][2] > 0.0                     # lifting at 0.03 s
+    # the jump 0 -> 100 exceeds the lookahead (20): the node warns that a plant would stall
+    spin_until(ros_node, lambda: 'more than lookahead = 20' in traj['proc'].output(), 10.0,
+               'lookahead warning', [traj['proc']])
 
 
 @pytest.mark.parametrize('point, frame, reason', [

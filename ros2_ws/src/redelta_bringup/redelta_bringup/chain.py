@@ -174,6 +174,7 @@ class ChainRun:
         self.diagnostics = {}
         self.diagnostic_log = []
         self.wall = {}
+        self.cpu = {}
 
     # ------------------------------------------------------------------ monitor
     def _index(self, stamp):
@@ -202,12 +203,14 @@ class ChainRun:
             self._pose_count += 1
             if self._pose_count == 1:
                 self.wall['first_pose'] = time.monotonic()
+                self.cpu['first_pose'] = self._cpu_seconds()
             if self._pose_count % 50 == 1 or self.last_pose_step >= self.steps - 60:
                 msg = deserialize_message(data, PoseStamped)
                 k = (msg.header.stamp.sec * NS + msg.header.stamp.nanosec) // self.dt_ns
                 self.last_pose_step = max(self.last_pose_step, k)
                 if self.last_pose_step >= self.steps and 'last_pose' not in self.wall:
                     self.wall['last_pose'] = time.monotonic()
+                    self.cpu['last_pose'] = self._cpu_seconds()
 
         def on_diag(msg):
             for status in msg.status:
@@ -338,6 +341,29 @@ class ChainRun:
             if own_context:
                 rclpy.try_shutdown()
         return self
+
+    def _cpu_seconds(self):
+        """CPU time (user + system, s) of every node process and of this one (the monitor),
+        from /proc (Linux); {} where it cannot be read."""
+        out = {}
+        tick = os.sysconf('SC_CLK_TCK')
+        for proc in self.processes:
+            try:
+                fields = Path(f'/proc/{proc.popen.pid}/stat').read_text().rsplit(')', 1)[1]
+                utime, stime = fields.split()[11:13]
+                out[proc.label] = (int(utime) + int(stime)) / tick
+            except (OSError, IndexError, ValueError):
+                pass
+        out['monitor'] = time.process_time()
+        return out
+
+    def cpu_per_step(self):
+        """CPU milliseconds each process spent per simulated step between the first and the
+        last recorded pose (lockstep), {label: ms}; {} if not measured."""
+        first, last = self.cpu.get('first_pose'), self.cpu.get('last_pose')
+        if not first or not last or self.steps <= 0:
+            return {}
+        return {k: 1e3 * (last[k] - first[k]) / self.steps for k in first if k in last}
 
     def logs(self):
         return {p.stem: p.read_text() for p in self.log_dir.glob('*.log')}

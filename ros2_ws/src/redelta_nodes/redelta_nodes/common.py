@@ -21,8 +21,8 @@ EXECUTORS = ('events', 'single_threaded')
 def executor_spec():
     """The ``executor`` parameter of every control node (read at start)."""
     return Spec('executor', 'events', "rclpy executor of the process: 'events' (rclpy's "
-                "EventsExecutor: callbacks dispatched from C++, about 3x less overhead per "
-                "message at 1 kHz) or 'single_threaded' (rclpy's classic wait-set executor)",
+                "EventsExecutor: events dispatched from C++, less CPU per message; see "
+                "README.md, 'Benchmarks') or 'single_threaded' (rclpy's wait-set executor)",
                 read_only=True, check=one_of(*EXECUTORS))
 
 

@@ -23,7 +23,7 @@ from redelta_core import RobotConfigError
 from redelta_core.trajectory import MotionLimits, MotionPlan, TrajectoryError, load_task
 
 from . import qos
-from .common import OK, WARN, Diagnostics, DropCounter, executor_spec, run_node
+from .common import OK, WARN, Diagnostics, DropCounter, ThrottledLog, executor_spec, run_node
 from .conversions import MessageError, fill_reference, make_reference, read_point, stamp_ns
 from .parameters import (ParameterSet, Spec, StartupError, finite_vector, load_robot_parameter,
                          resolve_config)
@@ -102,6 +102,8 @@ class TrajectoryNode(Node):
         self.create_subscription(PointStamped, 'goal', self._on_goal, qos.EVENTS)
         self.origin_ns = None        # time of plan time 0
         self.next_step = 0           # lockstep: first step not yet published
+        self.last_clock_step = None
+        self.log = ThrottledLog(self.get_logger())
         self.plan_time = 0.0
         self.goals_accepted = self.goals_rejected = 0
         self.last_rejection = ''
@@ -140,7 +142,15 @@ class TrajectoryNode(Node):
         if self.origin_ns is None:
             self.origin_ns = now
             self.next_step = now // self.dt_ns
-        last = now // self.dt_ns + self.lookahead
+        step = now // self.dt_ns
+        if self.last_clock_step is not None and step - self.last_clock_step > self.lookahead:
+            # The plant then waits for references only the next /clock releases: it stalls
+            # until its re-send period (clock_period_steps >= lookahead).
+            self.log('lookahead', f'/clock advanced {step - self.last_clock_step} steps at '
+                     f'once, more than lookahead = {self.lookahead}: a lockstep plant stalls '
+                     'between clocks; raise lookahead above its clock_period_steps')
+        self.last_clock_step = step
+        last = step + self.lookahead
         while self.next_step <= last:
             self._publish(self.next_step * self.dt_ns)
             self.next_step += 1
