@@ -42,10 +42,12 @@ W = M(p) a + h(p, v) - F_ext with
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 from itertools import combinations
+from math import copysign, cos, inf, sin, sqrt
 
 import numpy as np
 
 from .errors import UnreachableError
+from .linalg3 import solve3
 
 
 # Kinetic-energy coefficients of one parallelogram (two rods of mass m_r each), expressed as
@@ -118,6 +120,75 @@ class ForwardKinematicsResult:
     position: np.ndarray
     residual: np.ndarray
     rms_residual: np.ndarray
+
+
+@dataclass(frozen=True)
+class PointDynamics:
+    """Everything the control loop and the plant need at ONE platform state (p, v), from one
+    evaluation (:meth:`Robot.point_dynamics`).  Base frame, SI units.
+
+    q: (n,) joint angles, rad.  joint_velocities: (n,) qdot = J v, rad/s.  jacobian: (n, 3) J,
+    rad/m.  mass: (3, 3) M(p), kg.  bias: (3,) h(p, v), N (Coriolis/centrifugal and gravity),
+    so that the task wrench is W = M a + h - F_ext and the forward dynamics is
+    pddot = M^-1 (J^T tau + F_ext - h).  ``terms`` holds the same J, M and h as Python floats
+    (J rows, the upper triangle m00 m01 m02 m11 m12 m22, h) for :meth:`wrench` and
+    :meth:`acceleration`.
+    """
+
+    q: np.ndarray
+    joint_velocities: np.ndarray
+    jacobian: np.ndarray
+    mass: np.ndarray
+    bias: np.ndarray
+    terms: tuple = field(repr=False, compare=False)
+
+    def wrench(self, accelerations, external_force=None):
+        """Task wrench W = M a + h - F_ext, N (3,).  accelerations (3,) m/s^2, external_force
+        (3,) N or None."""
+        _, mass, bias = self.terms
+        return _point_wrench(mass, bias, _floats(accelerations, 3, 'accelerations'),
+                             _optional_floats(external_force))
+
+    def acceleration(self, tau, external_force=None):
+        """Forward dynamics pddot = M^-1 (J^T tau + F_ext - h), m/s^2 (3,).  tau (n,) N m at the
+        joints, external_force (3,) N or None."""
+        rows, mass, bias = self.terms
+        return _point_acceleration(rows, mass, bias, _floats(tau, len(rows), 'tau'),
+                                   _optional_floats(external_force))
+
+
+def _point_wrench(mass, bias, acceleration, force):
+    """W = M a + h - F_ext (3,) N from floats: M upper triangle (kg), h (N), a (m/s^2),
+    F_ext (N) or None."""
+    m00, m01, m02, m11, m12, m22 = mass
+    h0, h1, h2 = bias
+    ax, ay, az = acceleration
+    w0 = m00 * ax + m01 * ay + m02 * az + h0
+    w1 = m01 * ax + m11 * ay + m12 * az + h1
+    w2 = m02 * ax + m12 * ay + m22 * az + h2
+    if force is not None:
+        w0, w1, w2 = w0 - force[0], w1 - force[1], w2 - force[2]
+    return np.array([w0, w1, w2])
+
+
+def _point_acceleration(rows, mass, bias, tau, force):
+    """pddot = M^-1 (J^T tau + F_ext - h) (3,) m/s^2 from floats: J rows (rad/m), M upper
+    triangle (kg), h (N), tau (N m), F_ext (N) or None."""
+    h0, h1, h2 = bias
+    f0, f1, f2 = -h0, -h1, -h2
+    for (jx, jy, jz), torque in zip(rows, tau):
+        f0 += jx * torque
+        f1 += jy * torque
+        f2 += jz * torque
+    if force is not None:
+        f0, f1, f2 = f0 + force[0], f1 + force[1], f2 + force[2]
+    return solve3(mass, (f0, f1, f2))
+
+
+def _symmetric(upper):
+    """(3, 3) array from the upper triangle (m00, m01, m02, m11, m12, m22)."""
+    m00, m01, m02, m11, m12, m22 = upper
+    return np.array([[m00, m01, m02], [m01, m11, m12], [m02, m12, m22]])
 
 
 @dataclass(frozen=True)
@@ -195,6 +266,15 @@ class Robot:
         c['gravity_platform_force'] = c['gravity_platform_mass'] * self.gravity
         c['radial_directions'] = np.stack([cos_a, sin_a, np.zeros(self.n)], axis=1)
         c['vertical_directions'] = np.outer(np.ones(self.n), [0.0, 0.0, 1.0])
+        # The single-point path (Python floats, one loop over the arms): per-arm constants as
+        # tuples of floats, because indexing numpy arrays element by element is slow.
+        c['point_geometry'] = tuple(zip(
+            cos_a.tolist(), sin_a.tolist(), np.broadcast_to(c['radial_offset'], self.n).tolist(),
+            c['closure_constant'].tolist(), c['half_inverse_l1'].tolist(), l1.tolist()))
+        c['point_inertia'] = tuple(zip(c['arm_inertia'].tolist(), c['cross_mass'].tolist(),
+                                       c['gravity_arm_mass'].tolist()))
+        c['point_platform_mass'] = float(c['kinetic_platform_mass'])
+        c['point_platform_force'] = tuple(c['gravity_platform_force'].tolist())
 
     # ------------------------------------------------------------------ basic properties
     @property
@@ -254,6 +334,9 @@ class Robot:
         (larger cos q) is taken.  (3,) -> (n,), (k, 3) -> (k, n).  Raises UnreachableError
         naming the arm.
         """
+        point = _single_point(points)
+        if point is not None:
+            return np.array(self._point_angles(point)[2])
         pts, single = _as_points(points)
         q = self._solve_ik(pts)[0]
         return q[0] if single else q
@@ -307,6 +390,9 @@ class Robot:
 
         Row i = s_i^T / (s_i . dB_i/dq_i), s_i = C_i - B_i.  Raises UnreachableError.
         """
+        point = _single_point(points)
+        if point is not None:
+            return np.array([arm[1:4] for arm in self._point_arms(point)])
         pts, single = _as_points(points)
         jac = self._arm_state(pts).jacobian
         return jac[0] if single else jac
@@ -367,6 +453,11 @@ class Robot:
 
     def joint_velocities(self, points, velocities):
         """qdot = J pdot, rad/s.  (3,),(3,) -> (n,); (k,3),(k,3) -> (k,n)."""
+        single_call = _single_call(points, velocities)
+        if single_call is not None:
+            point, (vx, vy, vz) = single_call
+            return np.array([jx * vx + jy * vy + jz * vz
+                             for _, jx, jy, jz, *_ in self._point_arms(point)])
         pts, single = _as_points(points)
         vel = np.broadcast_to(np.asarray(velocities, dtype=float), pts.shape)
         st = self._arm_state(pts)
@@ -380,6 +471,13 @@ class Robot:
         qddot_i = J_i pddot + (|pdot - B_i' qdot_i|^2 - qdot_i^2 s_i . B_i'') / (s_i . B_i').
         Shapes as :meth:`joint_velocities`.
         """
+        single_call = _single_call(points, velocities, accelerations)
+        if single_call is not None:
+            point, velocity, (ax, ay, az) = single_call
+            arms = self._point_arms(point)
+            rates = self._point_rates(arms, *velocity)
+            return np.array([jx * ax + jy * ay + jz * az + gamma
+                             for (_, jx, jy, jz, *_), (_, gamma) in zip(arms, rates)])
         pts, single = _as_points(points)
         st = self._arm_state(pts)
         vel = np.broadcast_to(np.asarray(velocities, dtype=float), pts.shape)
@@ -438,6 +536,9 @@ class Robot:
         From T = 1/2 pdot^T M(p) pdot with every moving body (platform, upper arms, elbows,
         rods); symmetric positive definite inside the workspace.
         """
+        point = _single_point(points)
+        if point is not None:
+            return _symmetric(self._point_terms(point, _AT_REST)[2])
         pts, single = _as_points(points)
         mass, _, _ = self._dynamics_terms(pts, np.zeros_like(pts))
         return mass[0] if single else mass
@@ -449,6 +550,11 @@ class Robot:
         of DESIGN.md; any tau with J^T tau = W realises the motion.  p, pdot, pddot,
         F_ext: (3,) -> (3,); (k, 3) -> (k, 3).  Raises UnreachableError.
         """
+        single_call = _single_call(points, velocities, accelerations)
+        if single_call is not None and _is_vector_or_none(external_force, 3):
+            point, velocity, acceleration = single_call
+            _, _, mass, bias = self._point_terms(point, velocity)
+            return _point_wrench(mass, bias, acceleration, _optional_floats(external_force))
         pts, single = _as_points(points)
         vel = np.broadcast_to(np.asarray(velocities, dtype=float), pts.shape)
         acc = np.broadcast_to(np.asarray(accelerations, dtype=float), pts.shape)
@@ -460,6 +566,9 @@ class Robot:
 
     def gravity_wrench(self, points):
         """Static wrench that holds the platform still against gravity, N: W(p, 0, 0)."""
+        point = _single_point(points)
+        if point is not None:
+            return np.array(self._point_terms(point, _AT_REST)[3])
         pts, single = _as_points(points)
         _, bias, _ = self._dynamics_terms(pts, np.zeros_like(pts))
         return bias[0] if single else bias
@@ -469,6 +578,14 @@ class Robot:
 
         The exact inverse of :meth:`task_wrench`.  tau: (n,) or (k, n) N m.
         """
+        single_call = _single_call(points, velocities)
+        if (single_call is not None and np.shape(tau) == (self.n,)
+                and _is_vector_or_none(external_force, 3)):
+            point, velocity = single_call
+            arms, _, mass, bias = self._point_terms(point, velocity)
+            return _point_acceleration([arm[1:4] for arm in arms], mass, bias,
+                                       np.asarray(tau, dtype=float).tolist(),
+                                       _optional_floats(external_force))
         pts, single = _as_points(points)
         vel = np.broadcast_to(np.asarray(velocities, dtype=float), pts.shape)
         tau = np.broadcast_to(np.asarray(tau, dtype=float), (pts.shape[0], self.n))
@@ -478,6 +595,133 @@ class Robot:
             rhs = rhs + np.asarray(external_force, dtype=float)
         acc = np.linalg.solve(mass, rhs[..., None])[..., 0]
         return acc[0] if single else acc
+
+    # ------------------------------------------------------------------ single point
+    # The control loop calls the model with ONE point, where per-call numpy overhead (about 80
+    # tiny operations on (1, n) arrays) dominates.  These methods are the single-point twins
+    # of _arm_state, _velocity_terms and _dynamics_terms: the same equations in Python floats,
+    # one loop over the n arms; tests compare them with the batch path row by row.
+    def point_dynamics(self, point, velocity):
+        """q, qdot, J, M(p) and h(p, v) at ONE platform state from one evaluation, as a
+        :class:`PointDynamics`.  point (3,) m, velocity (3,) m/s, base frame.
+
+        W = M a + h - F_ext (:meth:`PointDynamics.wrench`) and pddot = M^-1 (J^T tau + F_ext
+        - h) (:meth:`PointDynamics.acceleration`) equal :meth:`task_wrench` and
+        :meth:`forward_dynamics`.  Raises UnreachableError naming the arm, ValueError for
+        other shapes.
+        """
+        return self._point_dynamics(_floats(point, 3, 'point', as_list=False),
+                                    _floats(velocity, 3, 'velocity'))
+
+    def _point_dynamics(self, point, velocity):
+        """:meth:`point_dynamics` for a (3,) float array and 3 floats."""
+        arms, rates, mass, bias = self._point_terms(point, velocity)
+        rows = [arm[1:4] for arm in arms]
+        return PointDynamics(
+            q=np.array([arm[0] for arm in arms]),
+            joint_velocities=np.array([rate[0] for rate in rates]),
+            jacobian=np.array(rows), mass=_symmetric(mass), bias=np.array(bias),
+            terms=(rows, mass, bias))
+
+    def _point_angles(self, point):
+        """Joint angles q at one point ((3,) float array) as :meth:`_closure` and
+        :meth:`_solve_ik` compute them, bit for bit: (z, an iterator of (ex, ey) per arm, the
+        list of q per arm).
+
+        Raises UnreachableError naming the first arm that cannot reach the point (NaN
+        included), as the batch path does.
+        """
+        x, y, z = point.tolist()
+        closures = []
+        for arm, (cos_a, sin_a, radial_offset, closure_constant, half_inverse_l1,
+                  _) in enumerate(self._cache['point_geometry']):
+            ex = cos_a * x + sin_a * y + radial_offset
+            ey = cos_a * y - sin_a * x
+            ex2z2 = ex * ex + z * z
+            big_k = (ex2z2 + ey * ey + closure_constant) * half_inverse_l1
+            discriminant = ex2z2 - big_k * big_k
+            if not discriminant >= 0.0:       # also catches NaN
+                raise UnreachableError(arm, point, None, float(self.angles[arm]))
+            closures.append((ex, ey, big_k, sqrt(discriminant)))
+        # One numpy call for all 2n angles: numpy's (SIMD) arctan2 and math.atan2 differ in the
+        # last bit, and q must equal the batch path's bit for bit.
+        n = len(closures)
+        ex_list, ey_list, big_k_list, root_list = zip(*closures)
+        angles = np.arctan2([z] * n + list(root_list), ex_list + big_k_list).tolist()
+        # Elbow-out branch, as in _solve_ik: q = -phi - copysign(theta, -z).
+        q = [-phi - copysign(theta, -z) for phi, theta in zip(angles[:n], angles[n:])]
+        return z, zip(ex_list, ey_list), q
+
+    def _point_arms(self, point):
+        """Per-arm kinematics at one point ((3,) float array) in floats, as :meth:`_arm_state`
+        computes it.
+
+        Returns n tuples (q, jx, jy, jz, cos a, sin a, l1 cos q, l1 sin q, radial, tangential,
+        vertical (s_i in the arm frame), 1 / transmission).  Raises UnreachableError as
+        :meth:`_point_angles`.
+        """
+        z, closures, angles = self._point_angles(point)
+        arms = []
+        geometry = self._cache['point_geometry']
+        for (cos_a, sin_a, _, _, _, l1), (ex, ey), q in zip(geometry, closures, angles):
+            l1_cos, l1_sin = l1 * cos(q), l1 * sin(q)
+            radial, vertical = ex - l1_cos, z + l1_sin
+            transmission = -(l1_sin * radial + l1_cos * vertical)
+            # At an exact arm singularity numpy's 1 / 0 is a signed inf; Python would raise.
+            inverse = 1.0 / transmission if transmission else copysign(inf, transmission)
+            arms.append((q, (cos_a * radial - sin_a * ey) * inverse,
+                         (sin_a * radial + cos_a * ey) * inverse, vertical * inverse,
+                         cos_a, sin_a, l1_cos, l1_sin, radial, ey, vertical, inverse))
+        return arms
+
+    @staticmethod
+    def _point_rates(arms, vx, vy, vz):
+        """(qdot_i, gamma_i = (Jdot pdot)_i) per arm for the :meth:`_point_arms` tuples and a
+        velocity (floats, m/s), as :meth:`_velocity_terms` computes them."""
+        rates = []
+        for _, jx, jy, jz, cos_a, sin_a, l1_cos, l1_sin, radial, _, vertical, inverse in arms:
+            qd = jx * vx + jy * vy + jz * vz
+            # pdot - B' qdot in the arm frame.
+            rate_radial = cos_a * vx + sin_a * vy + l1_sin * qd
+            rate_tangential = cos_a * vy - sin_a * vx
+            rate_vertical = vz + l1_cos * qd
+            forearm_curvature = l1_sin * vertical - l1_cos * radial      # s . B''
+            gamma = (rate_radial * rate_radial + rate_tangential * rate_tangential
+                     + rate_vertical * rate_vertical - qd * qd * forearm_curvature) * inverse
+            rates.append((qd, gamma))
+        return rates
+
+    def _point_terms(self, point, velocity):
+        """(arms, rates, M upper triangle (m00, m01, m02, m11, m12, m22) kg, h (3 floats) N)
+        at one (p, v), with the equations of :meth:`_dynamics_terms`."""
+        c = self._cache
+        arms = self._point_arms(point)
+        rates = self._point_rates(arms, *velocity)
+        gx, gy, gz = c['gravity_components']
+        m00 = m01 = m02 = m11 = m12 = m22 = h0 = h1 = h2 = 0.0
+        for (_, jx, jy, jz, cos_a, sin_a, l1_cos, l1_sin, *_), (qd, gamma), (
+                inertia, cross, gravity_mass) in zip(arms, rates, c['point_inertia']):
+            # M += I_i J_i J_i^T + x_i (J_i B_i'^T + B_i' J_i^T); (ctx, cty, ctz) = x_i B_i'.
+            ijx, ijy, ijz = inertia * jx, inertia * jy, inertia * jz
+            ctx, cty, ctz = -cross * l1_sin * cos_a, -cross * l1_sin * sin_a, -cross * l1_cos
+            m00 += ijx * jx + 2.0 * jx * ctx
+            m01 += ijx * jy + jx * cty + ctx * jy
+            m02 += ijx * jz + jx * ctz + ctx * jz
+            m11 += ijy * jy + 2.0 * jy * cty
+            m12 += ijy * jz + jy * ctz + cty * jz
+            m22 += ijz * jz + 2.0 * jz * ctz
+            # h += J_i f_i + x_i (B_i'' qdot_i^2 + B_i' gamma_i): radial and vertical parts.
+            arm_force = inertia * gamma - gravity_mass * (
+                -l1_sin * (cos_a * gx + sin_a * gy) - l1_cos * gz)
+            qd2 = qd * qd
+            radial = -cross * (qd2 * l1_cos + gamma * l1_sin)
+            h0 += arm_force * jx + radial * cos_a
+            h1 += arm_force * jy + radial * sin_a
+            h2 += arm_force * jz + cross * (qd2 * l1_sin - gamma * l1_cos)
+        platform = c['point_platform_mass']
+        fx, fy, fz = c['point_platform_force']
+        return (arms, rates, (m00 + platform, m01, m02, m11 + platform, m12, m22 + platform),
+                (h0 - fx, h1 - fy, h2 - fz))
 
     # ------------------------------------------------------------------ workspace
     def workspace_bounds(self):
@@ -505,6 +749,50 @@ def _as_points(points):
     if pts.ndim == 2 and pts.shape[1] == 3:
         return pts, False
     raise ValueError(f'points: expected shape (3,) or (k, 3), got {pts.shape}')
+
+
+_AT_REST = (0.0, 0.0, 0.0)
+
+
+def _single_point(points):
+    """``points`` as a (3,) float array when it is ONE point, else None (the batch path)."""
+    point = np.asarray(points, dtype=float)
+    return point if point.shape == (3,) else None
+
+
+def _single_call(points, *vectors):
+    """(point (3,) float array, each of ``vectors`` as 3 floats) when ``points`` is one point
+    and every vector has exactly shape (3,); else None, and the batch path then broadcasts or
+    raises exactly as it always did."""
+    point = _single_point(points)
+    if point is None:
+        return None
+    floats = [point]
+    for vector in vectors:
+        array = np.asarray(vector, dtype=float)
+        if array.shape != (3,):
+            return None
+        floats.append(array.tolist())
+    return floats
+
+
+def _is_vector_or_none(value, length):
+    """Whether ``value`` is None or has exactly shape (length,)."""
+    return value is None or np.shape(value) == (length,)
+
+
+def _optional_floats(force):
+    """An external force (3,) N as 3 floats, or None."""
+    return None if force is None else _floats(force, 3, 'external_force')
+
+
+def _floats(values, length, name, as_list=True):
+    """``values`` of shape (length,) as a list of floats (or the float array); ValueError
+    naming ``name`` otherwise."""
+    array = np.asarray(values, dtype=float)
+    if array.shape != (length,):
+        raise ValueError(f'{name}: expected shape ({length},), got {array.shape}')
+    return array.tolist() if as_list else array
 
 
 def _best_triple(x, y):

@@ -91,12 +91,12 @@ class PlantSimulator:
         return applied, saturated
 
     def acceleration(self, p, v, tau, external_force=None):
-        """pddot (3,) at (p, v) with applied torque tau plus friction."""
-        if self._frictionless:
-            return self.robot.forward_dynamics(p, v, tau, external_force)
-        qdot = self.robot.jacobian(p) @ v
-        return self.robot.forward_dynamics(p, v, tau + self.friction.torque(qdot),
-                                           external_force)
+        """pddot (3,) at (p, v) with applied torque tau plus friction, from one evaluation of
+        :meth:`Robot.point_dynamics` (the friction needs its qdot = J v)."""
+        dynamics = self.robot.point_dynamics(p, v)
+        if not self._frictionless:
+            tau = tau + self.friction.torque(dynamics.joint_velocities)
+        return dynamics.acceleration(tau, external_force)
 
     def step(self, tau, external_force=None):
         """Advance one step dt with the command ``tau`` (n,) held constant; returns the applied
@@ -119,9 +119,8 @@ class PlantSimulator:
 
     def measure(self):
         """Sensor reading at the current state (:class:`Measurement`), noise included."""
-        state = self.robot.arm_state(self.position)
-        q = state.q[0]
-        qdot = state.jacobian[0] @ self.velocity
+        dynamics = self.robot.point_dynamics(self.position, self.velocity)
+        q, qdot = dynamics.q, dynamics.joint_velocities
         if self.position_noise > 0.0:
             q = q + self._rng.normal(0.0, self.position_noise, q.shape)
         if self.velocity_noise > 0.0:
