@@ -235,6 +235,29 @@ def test_plant_step_follows_the_batch_rk4(name, rod_model):
             rtol=RTOL, atol=1e-14)
 
 
+@pytest.mark.parametrize('name', ['3n', '4n-3', '6n-1'])
+def test_plant_reuses_the_measured_state_only_when_unchanged(name):
+    """measure() then step() (the plant node's loop) reuses the measured terms for the first
+    RK4 stage: same trajectory as the batch RK4.  A state changed after measure() (the node
+    zeroes the velocity when the simulation leaves the workspace) must not reuse them."""
+    robot = load_robot(ROBOT_FILES[ROBOT_IDS.index(name)])
+    p0, v0 = np.array([0.03, -0.02, -0.775]), np.array([0.4, -0.3, 0.2])
+    tau = np.linspace(-3.0, 5.0, robot.n)
+    sim = PlantSimulator(robot, 1e-3, p0, v0)
+    for _ in range(100):
+        sim.measure()
+        sim.step(tau)
+    p, v = batch_rk4(robot, p0, v0, tau, 1e-3, 100, None, None)
+    np.testing.assert_allclose(sim.position, p, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(sim.velocity, v, rtol=0, atol=1e-12)
+    sim.measure()
+    sim.velocity[:] = 0.0                      # in place, after the measurement
+    sim.step(tau)
+    p, v = batch_rk4(robot, p, np.zeros(3), tau, 1e-3, 1, None, None)
+    np.testing.assert_allclose(sim.position, p, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(sim.velocity, v, rtol=0, atol=1e-12)
+
+
 def test_estimator_and_controller_match_the_batch_route(robot):
     """Warm-started float Gauss-Newton vs the batch FK; controller wrench vs the batch M."""
     points, velocities, accelerations = motion(robot, seed=14)[:3]

@@ -17,6 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .robot import _point_acceleration
+
 
 @dataclass(frozen=True)
 class Friction:
@@ -67,6 +69,7 @@ class PlantSimulator:
         self.failed = np.zeros(robot.n, dtype=bool)
         self.applied = np.zeros(robot.n)
         self.steps = 0
+        self._measured = None     # (p, v, single-point terms) of the last measure()
 
     @property
     def time(self):
@@ -98,28 +101,59 @@ class PlantSimulator:
             tau = tau + self.friction.torque(dynamics.joint_velocities)
         return dynamics.acceleration(tau, external_force)
 
+    def _stage(self, point, velocity, tau, force):
+        """pddot (3 floats, m/s^2) at one RK4 stage: point (3,) array m, velocity, tau (n)
+        and force (3 or None) as floats.  The robot's single-point terms are used directly, so
+        no arrays are built per stage; friction needs qdot = J v of the stage."""
+        arms, rates, mass, bias = self.robot._point_terms(point, velocity)
+        if not self._frictionless:
+            friction = self.friction.torque(np.array([rate[0] for rate in rates]))
+            tau = [t + f for t, f in zip(tau, friction.tolist())]
+        return _point_acceleration([arm[1:4] for arm in arms], mass, bias, tau, force).tolist()
+
     def step(self, tau, external_force=None):
         """Advance one step dt with the command ``tau`` (n,) held constant; returns the applied
-        torque (n,)."""
+        torque (n,).
+
+        Classic RK4 on (p, v) with pddot from the forward dynamics above.  The first stage
+        reuses the terms :meth:`measure` computed at this very state, if it did."""
         applied, _ = self.limit(tau)
-        dt, p, v = self.dt, self.position, self.velocity
-        k1v = self.acceleration(p, v, applied, external_force)
-        k1p = v
-        k2p = v + 0.5 * dt * k1v
-        k2v = self.acceleration(p + 0.5 * dt * k1p, k2p, applied, external_force)
-        k3p = v + 0.5 * dt * k2v
-        k3v = self.acceleration(p + 0.5 * dt * k2p, k3p, applied, external_force)
-        k4p = v + dt * k3v
-        k4v = self.acceleration(p + dt * k3p, k4p, applied, external_force)
-        self.position = p + dt / 6.0 * (k1p + 2.0 * k2p + 2.0 * k3p + k4p)
-        self.velocity = v + dt / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
+        torque = applied.tolist()
+        force = None if external_force is None else \
+            np.asarray(external_force, dtype=float).tolist()
+        dt, half = self.dt, 0.5 * self.dt
+        p, v = self.position.tolist(), self.velocity.tolist()
+        measured = self._measured
+        if (measured is not None and measured[0] == p and measured[1] == v
+                and self._frictionless):
+            rows, mass, bias = measured[2]
+            k1v = _point_acceleration(rows, mass, bias, torque, force).tolist()
+        else:
+            k1v = self._stage(self.position, v, torque, force)
+        k2p = [vi + half * ai for vi, ai in zip(v, k1v)]
+        k2v = self._stage(np.array([pi + half * vi for pi, vi in zip(p, v)]), k2p, torque,
+                          force)
+        k3p = [vi + half * ai for vi, ai in zip(v, k2v)]
+        k3v = self._stage(np.array([pi + half * vi for pi, vi in zip(p, k2p)]), k3p, torque,
+                          force)
+        k4p = [vi + dt * ai for vi, ai in zip(v, k3v)]
+        k4v = self._stage(np.array([pi + dt * vi for pi, vi in zip(p, k3p)]), k4p, torque,
+                          force)
+        sixth = dt / 6.0
+        self.position = np.array([pi + sixth * (a + 2.0 * b + 2.0 * c + d) for pi, a, b, c, d
+                                  in zip(p, v, k2p, k3p, k4p)])
+        self.velocity = np.array([vi + sixth * (a + 2.0 * b + 2.0 * c + d) for vi, a, b, c, d
+                                  in zip(v, k1v, k2v, k3v, k4v)])
         self.applied = applied
         self.steps += 1
+        self._measured = None
         return applied
 
     def measure(self):
         """Sensor reading at the current state (:class:`Measurement`), noise included."""
         dynamics = self.robot.point_dynamics(self.position, self.velocity)
+        # the next step's first RK4 stage is at this same state: keep its terms
+        self._measured = (self.position.tolist(), self.velocity.tolist(), dynamics.terms)
         q, qdot = dynamics.q, dynamics.joint_velocities
         if self.position_noise > 0.0:
             q = q + self._rng.normal(0.0, self.position_noise, q.shape)

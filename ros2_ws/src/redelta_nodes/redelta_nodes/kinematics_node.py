@@ -56,19 +56,19 @@ class KinematicsNode(Node):
     def _on_reference(self, msg):
         try:
             p, v, a = read_reference(msg)
-            state = self.robot.arm_state(p)
+            # q, J v and the task wrench from one evaluation of the model at (p, v)
+            point = self.robot.point_dynamics(p, v)
         except MessageError as exc:
             self.drops.drop('reference', str(exc))
             return
         except UnreachableError as exc:
             self.drops.drop('reference', f'unreachable: {exc}')
             return
-        jac = state.jacobian[0]
-        wrench = self.robot.task_wrench(p, v, a)
+        wrench = point.wrench(a)
         js = self.joint_msg
         js.header.stamp = msg.header.stamp
-        js.position = state.q[0].tolist()
-        js.velocity = (jac @ v).tolist()
+        js.position = point.q.tolist()
+        js.velocity = point.joint_velocities.tolist()
         self.joint_pub.publish(js)
         w = self.wrench_msg
         w.header.stamp = msg.header.stamp

@@ -148,7 +148,7 @@ class PlantNode(Node):
         self.missed_deadlines = 0
         self.saturated_steps = 0
         self.rejected_commands = 0
-        self.first_wall = None
+        self.first_wall = self.last_step_wall = None
         self.published_wall = time.perf_counter()
         self.safe_stop = False
         self.safe_stop_count = 0
@@ -227,7 +227,8 @@ class PlantNode(Node):
             self.missed_deadlines += 1
         self._step(tau)
         self._publish_state()
-        self.step_computes[(self.sim.steps - 1) % WINDOW] = time.perf_counter() - wall
+        self.last_step_wall = time.perf_counter()
+        self.step_computes[(self.sim.steps - 1) % WINDOW] = self.last_step_wall - wall
 
     def _step(self, tau):
         if self.scheduled is not None and self.scheduled[0] not in self.sim.failed.nonzero()[0]:
@@ -307,6 +308,7 @@ class PlantNode(Node):
             self.first_wall, self.first_step = wall, self.sim.steps
         self._step(tau)
         self._publish_state()
+        self.last_step_wall = time.perf_counter()
 
     # ------------------------------------------------------------------ status
     def _values(self):
@@ -320,7 +322,8 @@ class PlantNode(Node):
                   'rejected_commands': self.rejected_commands,
                   'safe_stop': self.safe_stop, 'safe_stop_count': self.safe_stop_count}
         if self.first_wall is not None and steps > self.first_step:
-            wall = time.perf_counter() - self.first_wall
+            # up to the last step, so a finished run (max_steps) keeps its figure
+            wall = self.last_step_wall - self.first_wall
             simulated = (steps - self.first_step) * self.dt_ns / NS
             values['real_time_factor'] = f'{simulated / wall:.4f}'
         if self.lockstep and steps:
