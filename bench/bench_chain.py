@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from redelta_bringup.chain import ChainRun, chain_specs, find_config_dir
+from redelta_bringup.chain import RECORDED, ChainRun, chain_specs, find_config_dir
 from redelta_core import load_robot
 from redelta_core.trajectory import load_task, plan_task
 
@@ -20,6 +20,8 @@ _CLASSIC = {'executor': 'single_threaded'}
 # label -> chain_specs extra overrides
 LOCKSTEP_VARIANTS = {
     'default': {},
+    # the monitor records only platform_pose and reference (enough for the tracking error)
+    'light_monitor': {'plant': {'wait_for_subscribers': 1}},
     'clock_every_step': {'plant': {'clock_period_steps': 1}},
     'single_threaded_executor': {node: dict(_CLASSIC) for node in
                                  ('plant', 'distributor', 'kinematics', 'trajectory')},
@@ -54,7 +56,8 @@ def run(output_dir):
                             max_steps=steps, extra=extra)
         lock = ChainRun(specs, robot.n, steps, logs / f'lockstep_{label}',
                         joint_names=robot.joint_names,
-                        executor=extra.get('plant', {}).get('executor', 'events')
+                        executor=extra.get('plant', {}).get('executor', 'events'),
+                        record=('reference',) if label == 'light_monitor' else RECORDED
                         ).run(timeout=600.0)
         plant = lock.diagnostics.get('delta/plant', {}).get('values', {})
         dist = lock.diagnostics.get('delta/distributor', {}).get('values', {})

@@ -17,8 +17,9 @@
     command_timeout: 0.02
     safe_stop_damping: 40.0
     resend_period: 0.2
-    clock_period_steps: 10          # lockstep: /clock every 10 steps (100 Hz sim clock); the
-                                    # trajectory's lookahead (20) must exceed it
+    clock_period_steps: 25          # lockstep: /clock every 25 steps (40 Hz sim clock): the
+                                    # sim-time nodes wake 25x less; the trajectory's lookahead
+                                    # (50) must exceed it
     wait_for_subscribers: 0         # lockstep: joint_states subscribers needed before step 0
     wait_for_pose_subscribers: 0    # lockstep: platform_pose subscribers needed before step 0
     max_steps: 0                    # lockstep: stop after this many steps (0: never)

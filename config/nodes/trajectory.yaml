@@ -9,7 +9,8 @@
     cycles: 0                 # 0: as many as the task file says
     rate: 1000.0              # Hz, = plant rate
     lockstep: true            # follow /clock (needs use_sim_time: true)
-    lookahead: 20             # steps published ahead of the clock
+    lookahead: 50             # steps published ahead of the clock (> the plant's
+                              # clock_period_steps); a goal takes effect this many steps late
     use_task_limits: true
     max_velocity: [2.0, 2.0, 2.0]
     max_acceleration: [20.0, 20.0, 20.0]

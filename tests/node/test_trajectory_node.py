@@ -25,7 +25,9 @@ def traj(ros_node, tmp_path_factory):
     clock = ros_node.create_publisher(Clock, '/clock', qos.CONTROL)
     goal = ros_node.create_publisher(PointStamped, 'goal', qos.EVENTS)
     diags = DiagnosticsCollector(ros_node)
-    proc = start_node('trajectory', tmp_path_factory.mktemp('trajectory'), ['cycles:=1'])
+    # lookahead 20 (not the config's 50) keeps the expected step ranges short
+    proc = start_node('trajectory', tmp_path_factory.mktemp('trajectory'),
+                      ['cycles:=1', 'lookahead:=20'])
     spin_until(ros_node, lambda: clock.get_subscription_count() > 0 and
                goal.get_subscription_count() > 0, 20.0, 'trajectory subs', [proc])
     yield {'refs': refs, 'clock': clock, 'goal': goal, 'diags': diags, 'proc': proc}

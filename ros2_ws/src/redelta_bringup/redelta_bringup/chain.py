@@ -19,6 +19,7 @@ import numpy as np
 NS = 1_000_000_000
 NODES = ('plant', 'distributor', 'kinematics', 'trajectory')
 CHECK_PERIOD = 0.02     # s between the monitor's liveness and progress checks
+RECORDED = ('reference', 'command', 'state')     # besides platform_pose, always recorded
 
 
 def isolate_ros_environment(env=None):
@@ -148,10 +149,14 @@ class ChainRun:
     ``steps``: record until the plant's platform_pose of step ``steps - 1`` arrived (lockstep)
     or for ``steps`` periods of wall time (real time).  ``executor``: the monitor's rclpy
     executor ('events' or 'single_threaded', as the nodes' ``executor`` parameter).
+    ``record``: which of RECORDED the monitor subscribes to besides platform_pose (the arrays
+    of the others stay NaN; the plant's ``wait_for_subscribers`` must count the monitor only
+    if 'state' is recorded).
     """
 
     def __init__(self, specs, n_joints, steps, log_dir, rate=1000.0, lockstep=True,
-                 env=None, on_node=None, joint_names=None, executor='events'):
+                 env=None, on_node=None, joint_names=None, executor='events',
+                 record=RECORDED):
         self.specs = specs
         self.n = n_joints
         self.steps = int(steps)
@@ -160,6 +165,11 @@ class ChainRun:
         self.dt_ns = int(round(NS / rate))
         self.lockstep = lockstep
         self.executor = executor
+        unknown = set(record) - set(RECORDED)
+        if unknown:
+            raise ValueError(f'record: unknown topic kinds {sorted(unknown)}; expected a '
+                             f'subset of {list(RECORDED)}')
+        self.record = tuple(record)
         self.env = dict(isolate_ros_environment(dict(os.environ) if env is None else env))
         self.env.setdefault('PYTHONUNBUFFERED', '1')
         self.processes = []
@@ -204,7 +214,9 @@ class ChainRun:
             if self._pose_count == 1:
                 self.wall['first_pose'] = time.monotonic()
                 self.cpu['first_pose'] = self._cpu_seconds()
-            if self._pose_count % 50 == 1 or self.last_pose_step >= self.steps - 60:
+            # Progress by stamp is a lockstep notion (real-time stamps are wall-clock times).
+            if self.lockstep and (self._pose_count % 50 == 1
+                                  or self.last_pose_step >= self.steps - 60):
                 msg = deserialize_message(data, PoseStamped)
                 k = (msg.header.stamp.sec * NS + msg.header.stamp.nanosec) // self.dt_ns
                 self.last_pose_step = max(self.last_pose_step, k)
@@ -223,13 +235,13 @@ class ChainRun:
                 if level != 0 or 'fail' in status.message:
                     self.diagnostic_log.append((status.name, entry['message']))
 
+        topics = {'reference': (MultiDOFJointTrajectory, 'reference'),
+                  'command': (JointState, 'joint_command'),
+                  'state': (JointState, 'joint_states')}
         self._matched = [
-            node.create_subscription(MultiDOFJointTrajectory, 'reference',
-                                     self.raw['reference'].append, qos.RECORDER, raw=True),
-            node.create_subscription(JointState, 'joint_command', self.raw['command'].append,
-                                     qos.RECORDER, raw=True),
-            node.create_subscription(JointState, 'joint_states', self.raw['state'].append,
-                                     qos.RECORDER, raw=True)]
+            node.create_subscription(topics[kind][0], topics[kind][1], self.raw[kind].append,
+                                     qos.RECORDER, raw=True)
+            for kind in self.record]
         node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, qos.EVENTS)
         # The plant waits for a platform_pose subscriber before step 0 (parameter
         # wait_for_pose_subscribers), so this one is created only once every other recorded

@@ -60,9 +60,6 @@ def run_node(factory, args=None, name='redelta node'):
             else 'single_threaded'
         executor = make_executor(kind)
         executor.add_node(node)
-        import gc
-        gc.collect()
-        gc.freeze()
         spin(executor, kind)
     except StartupError as exc:
         print(f'[{name}] cannot start: {exc}', file=sys.stderr, flush=True)
