@@ -2,8 +2,10 @@
 (reference published by the trajectory node -> command received by the plant) in real-time
 mode at 1 kHz.  Nodes are the installed executables, one process each, plus the recording
 monitor of redelta_bringup.chain in this process (as in the demo).  Lockstep runs the
-default configuration and, side by side, each tuning undone alone (/clock every step,
-rclpy's single-threaded executor), with the CPU time of every process per simulated step."""
+default configuration (DEFAULT_REPEATS times: median, min, max) and, side by side, each
+tuning undone alone (/clock every 10 steps with lookahead 20, /clock every step, rclpy's
+single-threaded executor) plus a monitor that records only the pose and the reference, with
+the CPU time of every process per simulated step."""
 
 import tempfile
 import time
@@ -20,6 +22,9 @@ _CLASSIC = {'executor': 'single_threaded'}
 # label -> chain_specs extra overrides
 LOCKSTEP_VARIANTS = {
     'default': {},
+    # the previous defaults: /clock every 10 steps, lookahead 20 (goals take effect sooner)
+    'clock_10_lookahead_20': {'plant': {'clock_period_steps': 10},
+                              'trajectory': {'lookahead': 20}},
     # the monitor records only platform_pose and reference (enough for the tracking error)
     'light_monitor': {'plant': {'wait_for_subscribers': 1}},
     'clock_every_step': {'plant': {'clock_period_steps': 1}},
@@ -27,6 +32,7 @@ LOCKSTEP_VARIANTS = {
                                  ('plant', 'distributor', 'kinematics', 'trajectory')},
 }
 REAL_TIME_SECONDS = 4.0
+DEFAULT_REPEATS = 3     # the machine is shared: the default configuration runs this often
 
 
 def _num(values, key):
@@ -51,10 +57,13 @@ def run(output_dir):
     # lockstep: simulated time / wall time between the first and the last recorded step.
     # The default configuration first, then each change alone, side by side in this run.
     result['lockstep'] = {}
-    for label, extra in LOCKSTEP_VARIANTS.items():
+    runs = [('default', i) for i in range(DEFAULT_REPEATS)] + \
+        [(label, 0) for label in LOCKSTEP_VARIANTS if label != 'default']
+    for label, repeat in runs:
+        extra = LOCKSTEP_VARIANTS[label]
         specs = chain_specs(config, str(robot_path), str(task_path), CYCLES, start=plan.start,
                             max_steps=steps, extra=extra)
-        lock = ChainRun(specs, robot.n, steps, logs / f'lockstep_{label}',
+        lock = ChainRun(specs, robot.n, steps, logs / f'lockstep_{label}_{repeat}',
                         joint_names=robot.joint_names,
                         executor=extra.get('plant', {}).get('executor', 'events'),
                         record=('reference',) if label == 'light_monitor' else RECORDED
@@ -62,7 +71,7 @@ def run(output_dir):
         plant = lock.diagnostics.get('delta/plant', {}).get('values', {})
         dist = lock.diagnostics.get('delta/distributor', {}).get('values', {})
         error = np.linalg.norm(lock.pose - lock.reference, axis=1)
-        result['lockstep'][label] = {
+        figures = {
             'overrides': extra,
             'steps': steps, 'simulated_s': steps * 1e-3, 'wall_s': lock.wall_duration,
             'real_time_factor': steps * 1e-3 / lock.wall_duration,
@@ -76,6 +85,14 @@ def run(output_dir):
             'cpu_ms_per_step': {k: round(v, 4) for k, v in lock.cpu_per_step().items()},
             'max_tracking_error_mm': float(np.nanmax(error) * 1e3),
         }
+        if label == 'default':
+            result['lockstep'].setdefault('default_runs', []).append(figures)
+        else:
+            result['lockstep'][label] = figures
+    factors = [r['real_time_factor'] for r in result['lockstep']['default_runs']]
+    result['lockstep']['default_real_time_factor'] = {
+        'median': float(np.median(factors)), 'min': float(min(factors)),
+        'max': float(max(factors)), 'runs': len(factors)}
 
     # real time: wall-clock stepping; latency measured by the plant on receipt.  1 kHz is the
     # target; 200 Hz shows the latency of the chain when it is not overloaded.
