@@ -2,7 +2,8 @@
 (reference published by the trajectory node -> command received by the plant) in real-time
 mode at 1 kHz.  Nodes are the installed executables, one process each, plus the recording
 monitor of redelta_bringup.chain in this process (as in the demo).  Lockstep runs the
-default configuration (DEFAULT_REPEATS times: median, min, max) and, side by side, each
+default configuration with the demo's recording monitor and with no per-step observer at
+all (REPEATS times each, interleaved: median, min, max) and, side by side, each
 tuning undone alone (/clock every 10 steps with lookahead 20, /clock every step, rclpy's
 single-threaded executor) plus a monitor that records only the pose and the reference, with
 the CPU time of every process per simulated step."""
@@ -27,12 +28,18 @@ LOCKSTEP_VARIANTS = {
                               'trajectory': {'lookahead': 20}},
     # the monitor records only platform_pose and reference (enough for the tracking error)
     'light_monitor': {'plant': {'wait_for_subscribers': 1}},
+    # no observer on any per-step topic (only /diagnostics): the chain alone, figures from
+    # the plant's own count
+    'no_monitor': {'plant': {'wait_for_subscribers': 1, 'wait_for_pose_subscribers': 0}},
     'clock_every_step': {'plant': {'clock_period_steps': 1}},
     'single_threaded_executor': {node: dict(_CLASSIC) for node in
                                  ('plant', 'distributor', 'kinematics', 'trajectory')},
 }
 REAL_TIME_SECONDS = 4.0
-DEFAULT_REPEATS = 3     # the machine is shared: the default configuration runs this often
+RECORD = {'light_monitor': ('pose', 'reference'), 'no_monitor': ()}
+# The machine is shared: these run REPEATS times each, interleaved (median, min, max).
+REPEATED = ('default', 'no_monitor')
+REPEATS = 3
 
 
 def _num(values, key):
@@ -57,8 +64,8 @@ def run(output_dir):
     # lockstep: simulated time / wall time between the first and the last recorded step.
     # The default configuration first, then each change alone, side by side in this run.
     result['lockstep'] = {}
-    runs = [('default', i) for i in range(DEFAULT_REPEATS)] + \
-        [(label, 0) for label in LOCKSTEP_VARIANTS if label != 'default']
+    runs = [(label, i) for i in range(REPEATS) for label in REPEATED] + \
+        [(label, 0) for label in LOCKSTEP_VARIANTS if label not in REPEATED]
     for label, repeat in runs:
         extra = LOCKSTEP_VARIANTS[label]
         specs = chain_specs(config, str(robot_path), str(task_path), CYCLES, start=plan.start,
@@ -66,16 +73,21 @@ def run(output_dir):
         lock = ChainRun(specs, robot.n, steps, logs / f'lockstep_{label}_{repeat}',
                         joint_names=robot.joint_names,
                         executor=extra.get('plant', {}).get('executor', 'events'),
-                        record=('reference',) if label == 'light_monitor' else RECORDED
-                        ).run(timeout=600.0)
+                        record=RECORD.get(label, RECORDED)).run(timeout=600.0)
         plant = lock.diagnostics.get('delta/plant', {}).get('values', {})
         dist = lock.diagnostics.get('delta/distributor', {}).get('values', {})
-        error = np.linalg.norm(lock.pose - lock.reference, axis=1)
+        observed = 'pose' in RECORD.get(label, RECORDED)
+        error = np.linalg.norm(lock.pose - lock.reference, axis=1) if observed else None
         figures = {
             'overrides': extra,
-            'steps': steps, 'simulated_s': steps * 1e-3, 'wall_s': lock.wall_duration,
-            'real_time_factor': steps * 1e-3 / lock.wall_duration,
-            'real_time_factor_plant': _num(plant, 'real_time_factor'),
+            'steps': steps, 'simulated_s': steps * 1e-3,
+            # The plant's own count (simulated time / wall time from its first to its last
+            # step) is the figure; the monitor's (first to last pose it received) also
+            # contains its own lag behind the stream at the end.
+            'real_time_factor': _num(plant, 'real_time_factor'),
+            'wall_s_monitor': lock.wall_duration if observed else None,
+            'real_time_factor_monitor': steps * 1e-3 / lock.wall_duration if observed
+            else None,
             'step_wall_p50_us': _num(plant, 'step_wall_p50_us'),
             'step_wall_p99_us': _num(plant, 'step_wall_p99_us'),
             'plant_step_compute_p50_us': _num(plant, 'step_compute_p50_us'),
@@ -83,16 +95,17 @@ def run(output_dir):
             'qp_solve_p50_us': _num(dist, 'solve_time_p50_us'),
             'qp_solve_p99_us': _num(dist, 'solve_time_p99_us'),
             'cpu_ms_per_step': {k: round(v, 4) for k, v in lock.cpu_per_step().items()},
-            'max_tracking_error_mm': float(np.nanmax(error) * 1e3),
+            'max_tracking_error_mm': float(np.nanmax(error) * 1e3) if observed else None,
         }
-        if label == 'default':
-            result['lockstep'].setdefault('default_runs', []).append(figures)
+        if label in REPEATED:
+            result['lockstep'].setdefault(f'{label}_runs', []).append(figures)
         else:
             result['lockstep'][label] = figures
-    factors = [r['real_time_factor'] for r in result['lockstep']['default_runs']]
-    result['lockstep']['default_real_time_factor'] = {
-        'median': float(np.median(factors)), 'min': float(min(factors)),
-        'max': float(max(factors)), 'runs': len(factors)}
+    for label in REPEATED:
+        factors = [r['real_time_factor'] for r in result['lockstep'][f'{label}_runs']]
+        result['lockstep'][f'{label}_real_time_factor'] = {
+            'median': float(np.median(factors)), 'min': float(min(factors)),
+            'max': float(max(factors)), 'runs': len(factors)}
 
     # real time: wall-clock stepping; latency measured by the plant on receipt.  1 kHz is the
     # target; 200 Hz shows the latency of the chain when it is not overloaded.
@@ -111,6 +124,7 @@ def run(output_dir):
             'latency_samples': _num(plant, 'command_latency_samples'),
             'plant_steps': _num(plant, 'steps'),
             'safe_stops': _num(plant, 'safe_stop_count'),
+            'workspace_stops': _num(plant, 'workspace_stops'),
             'real_time_factor_plant': _num(plant, 'real_time_factor'),
         }
     result['logs'] = str(logs)

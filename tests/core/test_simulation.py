@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from conftest import ROBOTS
 
-from redelta_core import load_robot
+from redelta_core import UnreachableError, load_robot
 from redelta_core.control import (ActuatorFailureDetector, StateEstimator,
                                   TaskSpaceController, estimate_state)
 from redelta_core.simulation import Friction, PlantSimulator, safe_stop_torque
@@ -208,3 +208,31 @@ def test_external_force_work_equals_kinetic_energy(weightless):
         sim.step(np.zeros(weightless.n), force)
     assert sim.kinetic_energy() - energy0 == pytest.approx(force @ (sim.position - P0),
                                                            rel=1e-9)
+
+
+def test_a_step_out_of_the_workspace_changes_nothing(robot):
+    """A state at the workspace boundary moving outward, found by a seeded search, where
+    every RK4 stage is reachable but their combination is not: the step raises
+    UnreachableError naming an arm and leaves the state as it was, so the sensors can still be
+    read (the plant node then holds still instead of crashing).  Free fall to the boundary
+    too (there a stage fails first)."""
+    p = np.array([-0.40656883, -0.43907748, -1.04258731])
+    v = np.array([-3.57827453, -3.86438816, -2.13504803])
+    tau = np.array([36.66517672, 26.66693644, -32.02551345, -3.47933424])
+    assert robot.reachable(p)
+    sim = PlantSimulator(robot, 1e-3, p, v)
+    with pytest.raises(UnreachableError) as caught:
+        sim.step(tau)
+    assert 0 <= caught.value.arm < robot.n
+    np.testing.assert_array_equal(sim.position, p)
+    np.testing.assert_array_equal(sim.velocity, v)
+    assert sim.steps == 0
+    assert np.all(np.isfinite(sim.measure().position))
+    sim = PlantSimulator(robot, 1e-3, [0.0, 0.0, -0.9])
+    with pytest.raises(UnreachableError):
+        for _ in range(5000):
+            before = sim.position.copy()
+            sim.step(np.zeros(robot.n))
+    assert sim.steps > 10
+    np.testing.assert_array_equal(sim.position, before)
+    assert robot.reachable(sim.position)

@@ -19,7 +19,7 @@ import numpy as np
 NS = 1_000_000_000
 NODES = ('plant', 'distributor', 'kinematics', 'trajectory')
 CHECK_PERIOD = 0.02     # s between the monitor's liveness and progress checks
-RECORDED = ('reference', 'command', 'state')     # besides platform_pose, always recorded
+RECORDED = ('pose', 'reference', 'command', 'state')
 
 
 def isolate_ros_environment(env=None):
@@ -149,9 +149,11 @@ class ChainRun:
     ``steps``: record until the plant's platform_pose of step ``steps - 1`` arrived (lockstep)
     or for ``steps`` periods of wall time (real time).  ``executor``: the monitor's rclpy
     executor ('events' or 'single_threaded', as the nodes' ``executor`` parameter).
-    ``record``: which of RECORDED the monitor subscribes to besides platform_pose (the arrays
-    of the others stay NaN; the plant's ``wait_for_subscribers`` must count the monitor only
-    if 'state' is recorded).
+    ``record``: which of RECORDED the monitor subscribes to (the arrays of the others stay
+    NaN; the plant's ``wait_for_subscribers`` must count the monitor only if 'state' is
+    recorded, ``wait_for_pose_subscribers`` only if 'pose' is).  Without 'pose', progress
+    comes from the plant's diagnostics (steps, 2 Hz) and the wall times are not measured:
+    use the plant's own ``real_time_factor``.
     """
 
     def __init__(self, specs, n_joints, steps, log_dir, rate=1000.0, lockstep=True,
@@ -232,6 +234,14 @@ class ChainRun:
                          'values': {kv.key: kv.value for kv in status.values},
                          'wall': time.monotonic()}
                 self.diagnostics[status.name] = entry
+                if 'pose' not in self.record and self.lockstep and \
+                        status.name.endswith('/plant'):
+                    # no pose stream: progress from the plant's own step count (2 Hz)
+                    try:
+                        steps = int(entry['values'].get('steps', -1))
+                    except ValueError:
+                        steps = -1
+                    self.last_pose_step = max(self.last_pose_step, steps)
                 if level != 0 or 'fail' in status.message:
                     self.diagnostic_log.append((status.name, entry['message']))
 
@@ -241,7 +251,7 @@ class ChainRun:
         self._matched = [
             node.create_subscription(topics[kind][0], topics[kind][1], self.raw[kind].append,
                                      qos.RECORDER, raw=True)
-            for kind in self.record]
+            for kind in self.record if kind != 'pose']
         node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, qos.EVENTS)
         # The plant waits for a platform_pose subscriber before step 0 (parameter
         # wait_for_pose_subscribers), so this one is created only once every other recorded
@@ -323,8 +333,8 @@ class ChainRun:
                 if now < next_check:
                     continue        # the bookkeeping below costs more than a message
                 next_check = now + CHECK_PERIOD
-                if not pose_subscribed and all(sub.get_publisher_count() > 0
-                                               for sub in self._matched):
+                if not pose_subscribed and 'pose' in self.record and \
+                        all(sub.get_publisher_count() > 0 for sub in self._matched):
                     self._pose_subscription()
                     pose_subscribed = True
                 if self.on_node is not None:

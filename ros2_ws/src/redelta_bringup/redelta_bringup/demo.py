@@ -121,8 +121,10 @@ def analyse(run, robot, plan, dt, fail_time=None):
         'missed_deadlines': num(plant, 'missed_deadlines'),
         'plant_step_wall_p50_us': num(plant, 'step_wall_p50_us'),
         'plant_step_wall_p99_us': num(plant, 'step_wall_p99_us'),
-        'real_time_factor': steps * dt / run.wall_duration,
-        'real_time_factor_plant': num(plant, 'real_time_factor'),
+        # the plant's own count: simulated time / wall time between its first and last step
+        # (the monitor's span also holds its own lag behind the stream at the end)
+        'real_time_factor': num(plant, 'real_time_factor') or steps * dt / run.wall_duration,
+        'real_time_factor_monitor': steps * dt / run.wall_duration,
         'wall_time_s': run.wall_duration,
         'diagnostic_events': run.diagnostic_log[-20:],
     }
@@ -217,7 +219,8 @@ def summary(report):
     missed = 'n/a' if missed is None else f"{missed:.0f} of {report['steps']} steps"
     lines.append(f"  missed deadlines       {missed} (plant step > 1 ms wall; step p50 "
                  f"{report['plant_step_wall_p50_us']} us)")
-    lines.append(f"  real-time factor       {report['real_time_factor']:.3f}")
+    lines.append(f"  real-time factor       {report['real_time_factor']:.3f} (plant's count; "
+                 f"{report['real_time_factor_monitor']:.3f} as the recording monitor saw it)")
     return '\n'.join(lines)
 
 

@@ -113,7 +113,8 @@ class PlantSimulator:
 
     def step(self, tau, external_force=None):
         """Advance one step dt with the command ``tau`` (n,) held constant; returns the applied
-        torque (n,).
+        torque (n,).  Raises UnreachableError (and leaves the state as it was) when the step
+        would leave the workspace.
 
         Classic RK4 on (p, v) with pddot from the forward dynamics above.  The first stage
         reuses the terms :meth:`measure` computed at this very state, if it did."""
@@ -140,8 +141,12 @@ class PlantSimulator:
         k4v = self._stage(np.array([pi + dt * vi for pi, vi in zip(p, k3p)]), k4p, torque,
                           force)
         sixth = dt / 6.0
-        self.position = np.array([pi + sixth * (a + 2.0 * b + 2.0 * c + d) for pi, a, b, c, d
-                                  in zip(p, v, k2p, k3p, k4p)])
+        position = np.array([pi + sixth * (a + 2.0 * b + 2.0 * c + d) for pi, a, b, c, d
+                             in zip(p, v, k2p, k3p, k4p)])
+        # Every stage was reachable, but the combination need not be: check it before
+        # committing, so a step either advances to a reachable state or changes nothing.
+        self.robot._point_angles(position)
+        self.position = position
         self.velocity = np.array([vi + sixth * (a + 2.0 * b + 2.0 * c + d) for vi, a, b, c, d
                                   in zip(v, k1v, k2v, k3v, k4v)])
         self.applied = applied

@@ -147,6 +147,7 @@ class PlantNode(Node):
         self.latency_count = 0
         self.missed_deadlines = 0
         self.saturated_steps = 0
+        self.workspace_stops = 0
         self.rejected_commands = 0
         self.first_wall = self.last_step_wall = None
         self.published_wall = time.perf_counter()
@@ -242,8 +243,10 @@ class PlantNode(Node):
         try:
             self.sim.step(tau, self.external_force)
         except (UnreachableError, np.linalg.LinAlgError) as exc:
-            self.log('workspace', f'simulation left the workspace: {exc}; holding still',
-                     'error')
+            # the simulator did not move: the platform stops at the last reachable state
+            self.workspace_stops += 1
+            self.log('workspace', f'simulation would leave the workspace: {exc}; holding '
+                     'still', 'error')
             self.sim.velocity[:] = 0.0
 
     def _publish_state(self, resend=False):
@@ -318,6 +321,7 @@ class PlantNode(Node):
                   'failed_actuators': sorted(self.failed_set()),
                   'applied_effort': np.round(self.sim.applied, 4).tolist(),
                   'saturated_steps': self.saturated_steps,
+                  'workspace_stops': self.workspace_stops,
                   'missed_deadlines': self.missed_deadlines,
                   'rejected_commands': self.rejected_commands,
                   'safe_stop': self.safe_stop, 'safe_stop_count': self.safe_stop_count}
