@@ -27,10 +27,12 @@ LOCKSTEP_VARIANTS = {
     'clock_10_lookahead_20': {'plant': {'clock_period_steps': 10},
                               'trajectory': {'lookahead': 20}},
     # the monitor records only platform_pose and reference (enough for the tracking error)
-    'light_monitor': {'plant': {'wait_for_subscribers': 1}},
+    'light_monitor': {'plant': {'wait_for_subscribers': 1},
+                      'distributor': {'wait_for_subscribers': 1}},
     # no observer on any per-step topic (only /diagnostics): the chain alone, figures from
     # the plant's own count
-    'no_monitor': {'plant': {'wait_for_subscribers': 1, 'wait_for_pose_subscribers': 0}},
+    'no_monitor': {'plant': {'wait_for_subscribers': 1, 'wait_for_pose_subscribers': 0},
+                   'distributor': {'wait_for_subscribers': 1}},
     'clock_every_step': {'plant': {'clock_period_steps': 1}},
     'single_threaded_executor': {node: dict(_CLASSIC) for node in
                                  ('plant', 'distributor', 'kinematics', 'trajectory')},

@@ -44,6 +44,13 @@ def coverage(run):
 
 def check_clean(run):
     assert all(code == 0 for code in run.exit_codes.values()), (run.exit_codes, run.logs())
+    # Nothing of the start is lost to discovery: the plant waits for its pose and state
+    # readers, the distributor for its command readers, the references are transient-local.
+    # Later the monitor (in this process, where the tests also make blocking service calls)
+    # may fall more than the writers' history of 100 samples behind and lose some.
+    start = {k: np.flatnonzero(~np.all(np.isfinite(getattr(run, k)[:100]), axis=1))
+             for k in ('pose', 'reference', 'command')}
+    assert all(len(v) == 0 for v in start.values()), start
     missing = {k: np.flatnonzero(~np.all(np.isfinite(getattr(run, k)), axis=1))
                for k in ('pose', 'reference', 'command')}
     assert coverage(run) > 0.9, {k: (len(v), v[:5], v[-5:]) for k, v in missing.items()}

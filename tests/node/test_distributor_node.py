@@ -182,3 +182,65 @@ def test_failed_actuator_detected_and_redistributed(ros_node, chain):
         'detected_failures') == '[2]', 10.0, 'detected_failures in the status',
         [chain['proc']])
     assert 'failed' in chain['proc'].output()
+
+
+def test_no_command_before_its_subscribers_are_there(ros_node, tmp_path):
+    """wait_for_subscribers: 2 with one joint_command reader: the command is computed but not
+    sent; once a second reader is there, the plant's re-send of the same state (same stamp)
+    is answered with it (so a recorder that joins late loses no command)."""
+    import time
+    from geometry_msgs.msg import WrenchStamped
+    from sensor_msgs.msg import JointState
+    from trajectory_msgs.msg import MultiDOFJointTrajectory
+    from ros_support import NodeProcess
+    from node_support import NODES
+    from redelta_nodes import qos
+    from redelta_nodes.conversions import fill_reference, make_reference
+    first, second = [], []
+    ros_node.create_subscription(JointState, '/gated/joint_command', first.append, qos.CONTROL)
+    pubs = [ros_node.create_publisher(MultiDOFJointTrajectory, '/gated/reference', qos.STREAM),
+            ros_node.create_publisher(WrenchStamped, '/gated/wrench_feedforward', qos.STREAM),
+            ros_node.create_publisher(JointState, '/gated/joint_states', qos.CONTROL)]
+    proc = NodeProcess('redelta_nodes', 'distributor', log_dir=tmp_path, label='gated',
+                       ros_args=['--params-file', str(NODES / 'distributor.yaml'),
+                                 '-p', 'wait_for_subscribers:=2', '-p', 'use_sim_time:=false',
+                                 '-r', '__ns:=/gated']).start()
+    try:
+        for pub in pubs:
+            spin_until(ros_node, lambda: pub.get_subscription_count() > 0, 20.0,
+                       'gated distributor subscriptions', [proc])
+        wrench = stamp(WrenchStamped(), 7)
+        force = wrench.wrench.force
+        force.x, force.y, force.z = map(float, ROBOT.gravity_wrench(P_REF))
+        state = stamp(JointState(name=list(ROBOT.joint_names),
+                                 position=ROBOT.inverse_kinematics(P_REF).tolist(),
+                                 velocity=[0.0] * ROBOT.n, effort=[0.0] * ROBOT.n), 7)
+        pubs[0].publish(fill_reference(make_reference(), 7 * NS, P_REF, np.zeros(3),
+                                       np.zeros(3)))
+        pubs[1].publish(wrench)
+        pubs[2].publish(state)
+        deadline = time.monotonic() + 1.0         # a command would arrive in milliseconds
+        while time.monotonic() < deadline:
+            rclpy_spin_once(ros_node)
+        assert first == [] and proc.alive()
+        ros_node.create_subscription(JointState, '/gated/joint_command', second.append,
+                                     qos.CONTROL)
+        spin_until(ros_node, lambda: ros_node.count_subscribers('/gated/joint_command') >= 2,
+                   10.0, 'second reader', [proc])
+        deadline = time.monotonic() + 20.0
+        while not (first and second):             # the plant's re-send, until both have it
+            pubs[2].publish(state)
+            spin_until(ros_node, lambda: time.monotonic() > deadline or (first and second),
+                       25.0, 'answer to the re-sent state', [proc])
+            assert time.monotonic() <= deadline, 'no command after the second reader joined'
+        for msg in (first[0], second[0]):
+            assert msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec == 7 * NS
+            np.testing.assert_allclose(ROBOT.jacobian(P_REF).T @ np.array(msg.effort),
+                                       ROBOT.gravity_wrench(P_REF), atol=1e-6)
+    finally:
+        assert proc.stop() == 0, proc.output()
+
+
+def rclpy_spin_once(node):
+    import rclpy
+    rclpy.spin_once(node, timeout_sec=0.05)

@@ -129,7 +129,9 @@ def chain_specs(config, robot, task, cycles=None, method='qp', weighting='energy
                   'wait_for_subscribers': 2, 'wait_for_pose_subscribers': 1,
                   'max_steps': int(max_steps)},
         'distributor': {'robot': robot, 'method': method, 'weighting': weighting,
-                        'lockstep': lockstep, **sim},
+                        'lockstep': lockstep,
+                        # joint_command: the plant and the monitor of this process
+                        'wait_for_subscribers': 2 if lockstep else 0, **sim},
         'kinematics': {'robot': robot, 'lockstep': lockstep, **sim},
         'trajectory': {'robot': robot, 'task': task, 'rate': rate, 'lockstep': lockstep,
                        **sim},
@@ -250,7 +252,8 @@ class ChainRun:
                   'state': (JointState, 'joint_states')}
         self._matched = [
             node.create_subscription(topics[kind][0], topics[kind][1], self.raw[kind].append,
-                                     qos.RECORDER, raw=True)
+                                     qos.RECORDER_STREAM if kind == 'reference'
+                                     else qos.RECORDER, raw=True)
             for kind in self.record if kind != 'pose']
         node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, qos.EVENTS)
         # The plant waits for a platform_pose subscriber before step 0 (parameter
@@ -280,7 +283,8 @@ class ChainRun:
                 elif kind == 'reference':
                     if msg.points and msg.points[0].transforms:
                         t = msg.points[0].transforms[0].translation
-                        self.reference[k] = (t.x, t.y, t.z)
+                        if np.all(np.isfinite((t.x, t.y, t.z))):    # else malformed: skipped
+                            self.reference[k] = (t.x, t.y, t.z)
                 elif not self._valid_joints(msg):
                     continue                             # a malformed sample: not recorded
                 elif kind == 'command':

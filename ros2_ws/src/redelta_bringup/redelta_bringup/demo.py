@@ -58,6 +58,8 @@ def node_specs(args, config, robot_path, task_path, start, steps):
         plant = next(s for s in specs if s.executable == 'plant')
         plant.overrides['wait_for_subscribers'] += 1          # joint_states: + the recorder
         plant.overrides['wait_for_pose_subscribers'] += 1     # platform_pose: + the recorder
+        distributor = next(s for s in specs if s.executable == 'distributor')
+        distributor.overrides['wait_for_subscribers'] += 1    # joint_command: + the recorder
         specs.insert(0, NodeSpec('recorder', config / 'nodes' / 'recorder.yaml',
                                  {'output': str(Path(args.output) / 'bag'),
                                   'use_sim_time': True}))

@@ -66,6 +66,10 @@ def parameter_specs():
              (0.01, 10.0)),
         Spec('failure_min_effort', 1.0, 'commands below this |torque| (N m) say nothing about '
              'a failure', (0.001, 1000.0)),
+        Spec('wait_for_subscribers', 0, 'lockstep: publish no joint_command before it has this '
+             'many subscribers (e.g. 2: the plant and a recorder; the plant re-sends its state '
+             'meanwhile), so a recorder loses no command to discovery', (0, 100),
+             read_only=True),
         executor_spec(),
     ]
 
@@ -104,6 +108,7 @@ class DistributorNode(Node):
         self.last_command = None        # (stamp ns, tau)
         self.command = JointState(name=list(self.robot.joint_names))
         self.pub = self.create_publisher(JointState, 'joint_command', qos.control(self.lockstep))
+        self.subscribers_ready = False
         self.create_subscription(JointState, 'joint_states', self._on_state,
                                  qos.control(self.lockstep))
         self.create_subscription(MultiDOFJointTrajectory, 'reference', self._on_reference,
@@ -159,7 +164,8 @@ class DistributorNode(Node):
             return
         ns = stamp_ns(msg.header.stamp)
         if self.last_command is not None and ns == self.last_command[0]:
-            self.pub.publish(self.command)      # the plant re-sent this step: answer again
+            if self._subscribers_ready():
+                self.pub.publish(self.command)  # the plant re-sent this step: answer again
             return
         if self.last_stamp is not None and ns <= self.last_stamp and self.lockstep:
             return                              # an old step
@@ -251,11 +257,20 @@ class DistributorNode(Node):
         cmd = self.command
         cmd.header.stamp.sec, cmd.header.stamp.nanosec = divmod(ns, 1_000_000_000)
         cmd.effort = tau.tolist()
-        self.pub.publish(cmd)
+        if self._subscribers_ready():
+            self.pub.publish(cmd)
         self.last_command = (ns, tau)
         self.compute_times[(self.steps - 1) % WINDOW] = time.perf_counter() - started
         if result.status in (DistributionStatus.INFEASIBLE, DistributionStatus.INVALID_INPUT):
             self.log('distribution', f'distribution {result.status.value}: {result.message}')
+
+    def _subscribers_ready(self):
+        """Whether joint_command has its ``wait_for_subscribers`` readers (checked until it
+        first has them: later departures do not stop the loop)."""
+        if not self.subscribers_ready:
+            self.subscribers_ready = (not self.lockstep or self.pub.get_subscription_count()
+                                      >= self.params['wait_for_subscribers'])
+        return self.subscribers_ready
 
     # ------------------------------------------------------------------ status
     def _values(self):

@@ -36,6 +36,9 @@ REALTIME = _reliable(1)
 # What a recorder should request: volatile works with both transient-local and volatile
 # writers; the depth absorbs short stalls of the recorder.
 RECORDER = _reliable(1000)
+# For a recorder of the transient-local streams that must not miss their first samples (sent
+# before its reader matched): it gets the writer's history (up to its depth) on matching.
+RECORDER_STREAM = _reliable(1000, DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def control(lockstep):
