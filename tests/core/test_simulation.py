@@ -199,6 +199,27 @@ def test_failure_detector():
     assert not det.failed.any()
 
 
+def test_failure_detector_ignores_samples_where_too_many_disagree():
+    """max_simultaneous = 1 (4 arms, real time): a safe stop that changes every torque at once
+    flags nothing, however long; one motor that stops still gets flagged."""
+    det = ActuatorFailureDetector(4, samples=3, tolerance=0.5, min_effort=1.0,
+                                  max_simultaneous=1)
+    cmd = np.array([10.0, -8.0, 6.0, -4.0])
+    for _ in range(50):                                       # plant holding on its own
+        assert det.update(cmd, [2.0, 1.0, -1.0, 2.0]).size == 0
+    assert not det.failed.any()
+    for _ in range(2):
+        assert det.update(cmd, [10.0, 0.0, 6.0, -4.0]).size == 0
+    np.testing.assert_array_equal(det.update(cmd, [10.0, 0.0, 6.0, -4.0]), [1])
+    # the same safe-stop samples without the limit flag everything (the lockstep rule)
+    strict = ActuatorFailureDetector(4, samples=3, tolerance=0.5, min_effort=1.0)
+    for _ in range(3):
+        new = strict.update(cmd, [2.0, 1.0, -1.0, 2.0])
+    np.testing.assert_array_equal(new, [0, 1, 2, 3])
+    with pytest.raises(ValueError, match='max_simultaneous'):
+        ActuatorFailureDetector(4, max_simultaneous=0)
+
+
 def test_external_force_work_equals_kinetic_energy(weightless):
     """Work-energy theorem with zero torque and no gravity: T(t) - T(0) = F . (p(t) - p(0))."""
     force = np.array([3.0, -2.0, 4.0])

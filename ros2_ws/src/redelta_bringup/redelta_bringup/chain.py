@@ -252,8 +252,10 @@ class ChainRun:
                   'state': (JointState, 'joint_states')}
         self._matched = [
             node.create_subscription(topics[kind][0], topics[kind][1], self.raw[kind].append,
-                                     qos.RECORDER_STREAM if kind == 'reference'
-                                     else qos.RECORDER, raw=True)
+                                     # the lockstep stream is transient-local; real time
+                                     # is volatile (a transient-local reader would not match)
+                                     qos.RECORDER_STREAM if kind == 'reference' and
+                                     self.lockstep else qos.RECORDER, raw=True)
             for kind in self.record if kind != 'pose']
         node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, qos.EVENTS)
         # The plant waits for a platform_pose subscriber before step 0 (parameter

@@ -138,11 +138,20 @@ class ActuatorFailureDetector:
     mismatches count up, informative matches reset the count, uninformative samples leave it
     unchanged (a command that crosses zero says nothing).  ``samples`` consecutive informative
     mismatches flag the actuator; flags are latched until :meth:`reset`.
+
+    ``max_simultaneous``: a sample in which more actuators mismatch at once is taken as the
+    plant not applying this command at all (a real-time plant in its safe stop, or one that
+    lags behind) and says nothing about any actuator.  None: no such limit (lockstep, where
+    the applied effort belongs to exactly the previous command).  n - 3 is the natural value:
+    more failures than that cannot be redistributed anyway.
     """
 
-    def __init__(self, n, samples=10, tolerance=0.5, min_effort=1.0):
+    def __init__(self, n, samples=10, tolerance=0.5, min_effort=1.0, max_simultaneous=None):
         if samples < 1 or not tolerance > 0.0 or not min_effort > 0.0:
             raise ValueError('samples >= 1, tolerance > 0, min_effort > 0 expected')
+        if max_simultaneous is not None and max_simultaneous < 1:
+            raise ValueError(f'max_simultaneous: expected None or >= 1, got {max_simultaneous}')
+        self.max_simultaneous = max_simultaneous
         self.samples, self.tolerance, self.min_effort = int(samples), tolerance, min_effort
         self.count = np.zeros(n, dtype=int)
         self.failed = np.zeros(n, dtype=bool)
@@ -158,6 +167,9 @@ class ActuatorFailureDetector:
         magnitude = np.abs(commanded)
         informative = magnitude >= self.min_effort
         mismatch = np.abs(applied - commanded) > self.tolerance * magnitude
+        if self.max_simultaneous is not None and \
+                np.count_nonzero(informative & mismatch & ~self.failed) > self.max_simultaneous:
+            return np.flatnonzero(np.zeros_like(self.failed))    # not our command: no evidence
         self.count = np.where(informative, np.where(mismatch, self.count + 1, 0), self.count)
         new = (self.count >= self.samples) & ~self.failed
         self.failed |= new

@@ -93,9 +93,11 @@ class DistributorNode(Node):
             raise StartupError(str(exc)) from None
         self.state_estimator = StateEstimator(self.robot)
         self.controller = TaskSpaceController(self.robot, prm['kp'], prm['kd'])
-        self.detector = ActuatorFailureDetector(n, prm['failure_samples'],
-                                                prm['failure_tolerance'],
-                                                prm['failure_min_effort'])
+        # Real time: the applied effort may belong to an older command or to the plant's safe
+        # stop; a sample where more than n - 3 actuators disagree at once is no evidence.
+        self.detector = ActuatorFailureDetector(
+            n, prm['failure_samples'], prm['failure_tolerance'], prm['failure_min_effort'],
+            max_simultaneous=None if prm['lockstep'] else max(1, n - 3))
         self.manual_disabled = set(prm['disabled_actuators'])
         self.lockstep = prm['lockstep']
         self.diagnostics = Diagnostics(self, self.robot.name)
