@@ -220,6 +220,11 @@ def test_plant_step_follows_the_batch_rk4(name, rod_model):
     friction = Friction(viscous=np.linspace(0.2, 1.0, robot.n), coulomb=0.3)
     for kwargs in ({}, {'friction': friction}):
         sim = PlantSimulator(robot, 1e-3, p0, v0, **kwargs)
+        total = tau + (friction.torque(robot.jacobian(p0[None, :])[0] @ v0) if kwargs else 0.0)
+        np.testing.assert_allclose(
+            sim.acceleration(p0, v0, tau, force),
+            robot.forward_dynamics(p0[None, :], v0[None, :], total[None, :], force[None, :])[0],
+            rtol=1e-12, atol=1e-12)
         for _ in range(200):
             sim.step(tau, force)
         p, v = batch_rk4(robot, p0, v0, tau, 1e-3, 200, kwargs.get('friction'), force)

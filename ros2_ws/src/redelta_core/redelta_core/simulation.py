@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .robot import _point_acceleration
+from .robot import _floats, _optional_floats, _point_acceleration
 
 
 @dataclass(frozen=True)
@@ -94,12 +94,12 @@ class PlantSimulator:
         return applied, saturated
 
     def acceleration(self, p, v, tau, external_force=None):
-        """pddot (3,) at (p, v) with applied torque tau plus friction, from one evaluation of
-        :meth:`Robot.point_dynamics` (the friction needs its qdot = J v)."""
-        dynamics = self.robot.point_dynamics(p, v)
-        if not self._frictionless:
-            tau = tau + self.friction.torque(dynamics.joint_velocities)
-        return dynamics.acceleration(tau, external_force)
+        """pddot (3,) m/s^2 at (p (3,) m, v (3,) m/s) with applied torque tau (n,) N m plus
+        friction: the RK4 stage of :meth:`step` for array inputs."""
+        return np.array(self._stage(_floats(p, 3, 'point', as_list=False),
+                                    _floats(v, 3, 'velocity'),
+                                    _floats(tau, self.robot.n, 'tau'),
+                                    _optional_floats(external_force)))
 
     def _stage(self, point, velocity, tau, force):
         """pddot (3 floats, m/s^2) at one RK4 stage: point (3,) array m, velocity, tau (n)
