@@ -46,8 +46,8 @@ def check_clean(run):
     assert all(code == 0 for code in run.exit_codes.values()), (run.exit_codes, run.logs())
     # Nothing of the start is lost to discovery: the plant waits for its pose and state
     # readers, the distributor for its command readers, the references are transient-local.
-    # Later the monitor (in this process, where the tests also make blocking service calls)
-    # may fall more than the writers' history of 100 samples behind and lose some.
+    # Later the monitor (in this process) loses samples only when the whole process is held
+    # up for longer than the writers' history of 1000 samples lasts (test_frozen_monitor...).
     start = {k: np.flatnonzero(~np.all(np.isfinite(getattr(run, k)[:100]), axis=1))
              for k in ('pose', 'reference', 'command')}
     assert all(len(v) == 0 for v in start.values()), start
@@ -194,6 +194,37 @@ def test_energy_weighted_qp_beats_pinv_on_4n1(tmp_path_factory):
     assert np.nanmax(pinv.error) < 1e-3
     # same motion, mean copper power over the cycle (= energy per cycle / cycle time)
     assert copper_power(qp) < 0.9 * copper_power(pinv), (copper_power(qp), copper_power(pinv))
+
+
+class FreezeMonitor:
+    """Stops the monitor's whole process (its DDS threads too) for ``seconds`` once the plant
+    passed step 200, as a loaded machine may; a child process sends SIGSTOP and SIGCONT."""
+
+    def __init__(self, seconds):
+        self.seconds = seconds
+        self.child = None
+
+    def __call__(self, run, node):
+        import os
+        import subprocess
+        if self.child is None and run.last_pose_step >= 200:
+            pid = os.getpid()
+            self.child = subprocess.Popen(
+                ['sh', '-c', f'kill -STOP {pid}; sleep {self.seconds}; kill -CONT {pid}'])
+
+
+def test_frozen_monitor_loses_no_sample(tmp_path_factory):
+    """A recorder held up for 0.3 s (the chain runs on, up to ~400 steps) still gets every
+    sample: the writers keep 1000.  With the former depth of 100 this lost 120-150 samples of
+    reference and command, the pattern a loaded CI machine once showed."""
+    freeze = FreezeMonitor(0.3)
+    run = run_chain(tmp_path_factory, 'frozen', on_node=freeze)
+    assert freeze.child is not None and freeze.child.wait(timeout=10.0) == 0
+    assert all(code == 0 for code in run.exit_codes.values()), run.exit_codes
+    lost = {k: np.flatnonzero(~np.all(np.isfinite(getattr(run, k)), axis=1))
+            for k in ('pose', 'reference', 'command')}
+    assert all(len(v) == 0 for v in lost.values()), lost
+    assert np.max(run.error) < 1e-4
 
 
 def test_actuator_failure_mid_cycle(tmp_path_factory):

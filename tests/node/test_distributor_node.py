@@ -227,12 +227,16 @@ def test_no_command_before_its_subscribers_are_there(ros_node, tmp_path):
                                      qos.CONTROL)
         spin_until(ros_node, lambda: ros_node.count_subscribers('/gated/joint_command') >= 2,
                    10.0, 'second reader', [proc])
+        # The plant re-sends every resend_period (0.2 s) until it has the command; so does this
+        # test: the distributor's writer may match the second reader after the test's graph
+        # shows it, and a state re-sent before that is (rightly) not answered.
         deadline = time.monotonic() + 20.0
-        while not (first and second):             # the plant's re-send, until both have it
-            pubs[2].publish(state)
-            spin_until(ros_node, lambda: time.monotonic() > deadline or (first and second),
-                       25.0, 'answer to the re-sent state', [proc])
+        while not (first and second):
             assert time.monotonic() <= deadline, 'no command after the second reader joined'
+            pubs[2].publish(state)
+            resend = time.monotonic() + 0.2
+            spin_until(ros_node, lambda: time.monotonic() > resend or (first and second),
+                       5.0, 'answer to the re-sent state', [proc])
         for msg in (first[0], second[0]):
             assert msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec == 7 * NS
             np.testing.assert_allclose(ROBOT.jacobian(P_REF).T @ np.array(msg.effort),

@@ -1,13 +1,15 @@
 """QoS profiles of the redelta topics (why each is chosen: README.md, "QoS").
 
-- CONTROL: joint_command, joint_states, external_wrench, /clock.  Reliable, keep-last 100,
+- CONTROL: joint_command, joint_states, external_wrench, /clock.  Reliable, keep-last 1000,
   volatile.  Reliable because in lockstep the plant waits for the command of EVERY step (a
   lost sample would stall the loop until the plant re-sends).  The control readers only
   ever act on the newest sample (lockstep: the one of the current step, real time: the
-  latest), so the depth does not delay control; it is 100 (0.1 s at 1 kHz) so that a
-  recorder or monitor that lags for a moment still gets every sample instead of having
-  them overwritten in the writer's history.
-- STREAM: reference, joint_reference, wrench_feedforward.  Reliable, keep-last 100,
+  latest), so the depth does not delay control.  It is 1000 (about 1 s at 1 kHz in
+  lockstep) because a reliable keep-last writer overwrites samples a reader has not yet
+  acknowledged: a recorder whose process is held up (a loaded machine) for longer than the
+  writer's history lasts loses them.  With 100 a 0.3 s stop lost about 150 samples
+  (tests/integration/test_chain.py::test_frozen_monitor_loses_no_sample).
+- STREAM: reference, joint_reference, wrench_feedforward.  Reliable, keep-last 1000,
   transient-local.  In lockstep the trajectory runs up to `lookahead` steps ahead of the
   clock, so bursts of several samples are normal and none may be dropped; transient-local
   lets a node that joins late (start order is not guaranteed) still get the samples for the
@@ -28,8 +30,8 @@ def _reliable(depth, durability=DurabilityPolicy.VOLATILE):
                       reliability=ReliabilityPolicy.RELIABLE, durability=durability)
 
 
-CONTROL = _reliable(100)
-STREAM = _reliable(100, DurabilityPolicy.TRANSIENT_LOCAL)
+CONTROL = _reliable(1000)
+STREAM = _reliable(1000, DurabilityPolicy.TRANSIENT_LOCAL)
 EVENTS = _reliable(10)
 MONITOR = _reliable(1000)
 REALTIME = _reliable(1)
