@@ -86,32 +86,55 @@ class NodeSpec:
         return cmd
 
 
-class Process:
-    def __init__(self, spec, log_dir, env):
-        self.spec = spec
-        self.label = spec.label or spec.executable
-        self.log_path = Path(log_dir) / f'{self.label}.log'
+class NodeProcess:
+    """One node as a child process in a session of its own; stdout and stderr go to
+    ``log_path``.  ``command``: the executable and its arguments (``NodeSpec.command()``).
+    :meth:`stop` sends SIGINT (rclpy's clean shutdown), then SIGKILL to the process group.
+    Shared by :class:`ChainRun`, the demo and the node tests (tests/ros_support.py)."""
+
+    def __init__(self, command, log_path, label, env=None, cwd=None):
+        self.command = [str(c) for c in command]
+        self.log_path = Path(log_path)
+        self.label = label
+        self._env = dict(os.environ if env is None else env)
+        self._env.setdefault('PYTHONUNBUFFERED', '1')
+        self._cwd = None if cwd is None else str(cwd)
+        self.process = None
+        self._log = None
+
+    def start(self):
         self._log = open(self.log_path, 'w')
-        self.popen = subprocess.Popen(spec.command(), stdout=self._log,
-                                      stderr=subprocess.STDOUT, env=env,
-                                      start_new_session=True)
+        self.process = subprocess.Popen(self.command, stdout=self._log,
+                                        stderr=subprocess.STDOUT, env=self._env,
+                                        cwd=self._cwd, start_new_session=True)
+        return self
 
     def alive(self):
-        return self.popen.poll() is None
+        return self.process is not None and self.process.poll() is None
 
-    def stop(self, timeout=5.0):
-        if self.popen.poll() is None:
-            self.popen.send_signal(signal.SIGINT)
+    def stop(self, timeout=10.0):
+        """Stop and wait; returns the exit code (None if never started)."""
+        if self.process is None:
+            return None
+        if self.process.poll() is None:
+            self.process.send_signal(signal.SIGINT)
             try:
-                self.popen.wait(timeout)
+                self.process.wait(timeout)
             except subprocess.TimeoutExpired:
-                os.killpg(self.popen.pid, signal.SIGKILL)
-                self.popen.wait(5.0)
-        self._log.close()
-        return self.popen.returncode
+                os.killpg(self.process.pid, signal.SIGKILL)
+                self.process.wait(5.0)
+        if not self._log.closed:
+            self._log.close()
+        return self.process.returncode
 
     def output(self):
         return self.log_path.read_text() if self.log_path.exists() else ''
+
+    def __enter__(self):
+        return self.start()
+
+    def __exit__(self, *exc):
+        self.stop()
 
 
 def chain_specs(config, robot, task, cycles=None, method='qp', weighting='energy',
@@ -299,7 +322,9 @@ class ChainRun:
     # ------------------------------------------------------------------ run
     def start(self):
         for spec in self.specs:
-            self.processes.append(Process(spec, self.log_dir, self.env))
+            label = spec.label or spec.executable
+            self.processes.append(NodeProcess(spec.command(), self.log_dir / f'{label}.log',
+                                              label, env=self.env).start())
         return self
 
     def stop(self):
@@ -312,7 +337,7 @@ class ChainRun:
     def check_alive(self):
         for proc in self.processes:
             if not proc.alive():
-                raise RuntimeError(f'{proc.label} exited with {proc.popen.returncode}:\n'
+                raise RuntimeError(f'{proc.label} exited with {proc.process.returncode}:\n'
                                    f'{proc.output()[-3000:]}')
 
     def run(self, timeout=120.0, settle_diagnostics=True):
@@ -377,7 +402,7 @@ class ChainRun:
         tick = os.sysconf('SC_CLK_TCK')
         for proc in self.processes:
             try:
-                fields = Path(f'/proc/{proc.popen.pid}/stat').read_text().rsplit(')', 1)[1]
+                fields = Path(f'/proc/{proc.process.pid}/stat').read_text().rsplit(')', 1)[1]
                 utime, stime = fields.split()[11:13]
                 out[proc.label] = (int(utime) + int(stime)) / tick
             except (OSError, IndexError, ValueError):
