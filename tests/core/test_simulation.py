@@ -95,10 +95,15 @@ def test_plant_limits_saturation_nonfinite_failures(robot):
     np.testing.assert_array_equal(applied, [100.0, -100.0, 0.0, 3.0])
     np.testing.assert_array_equal(saturated, [True, True, True, False])
     sim.set_failed([3])
+    assert not sim.limited.any()
     applied = sim.step([1.0, 2.0, np.inf, 50.0])
     np.testing.assert_array_equal(applied, [1.0, 2.0, 0.0, 0.0])
+    # a failed actuator is not a limited command; the non-finite entry is
+    np.testing.assert_array_equal(sim.limited, [False, False, True, False])
     assert np.all(np.isfinite(sim.position))
     np.testing.assert_array_equal(sim.measure().effort, applied)
+    sim.step([1.0, -200.0, 0.0, 0.0])
+    np.testing.assert_array_equal(sim.limited, [False, True, False, False])
 
 
 def test_sensors_exact_without_noise_and_seeded_with_noise(robot):
@@ -253,7 +258,9 @@ def test_a_step_out_of_the_workspace_changes_nothing(robot):
     with pytest.raises(UnreachableError):
         for _ in range(5000):
             before = sim.position.copy()
-            sim.step(np.zeros(robot.n))
+            sim.step([np.nan] + [0.0] * (robot.n - 1))    # applies zero torque
     assert sim.steps > 10
+    # the command's flags describe the step that raised (the node counts them after it)
+    np.testing.assert_array_equal(sim.limited, [True] + [False] * (robot.n - 1))
     np.testing.assert_array_equal(sim.position, before)
     assert robot.reachable(sim.position)

@@ -101,6 +101,12 @@ def test_lockstep_plant(ros_node, io, tmp_path):
                    procs)
         state4 = [m for m in states if step_of(m) == 4][-1]
         np.testing.assert_allclose(state4.effort, [100.0, -100.0, 0.0, 0.0])
+        # ... and counted: only that step (a failed actuator is no saturation)
+        spin_until(ros_node, lambda: [st for st in diags.find('plant', 'steps=4')
+                                      if values(st)['steps'] == '4'], 10.0,
+                   'plant diagnostics after step 4', procs)
+        status = [st for st in diags.find('plant', 'steps=4') if values(st)['steps'] == '4'][-1]
+        assert values(status)['saturated_steps'] == '1', values(status)
 
         # bad runtime parameters are rejected with a reason
         for param, why in [(Parameter('failed_actuators', Parameter.Type.INTEGER_ARRAY, [9]),

@@ -68,6 +68,9 @@ class PlantSimulator:
         self._rng = np.random.default_rng(seed)
         self.failed = np.zeros(robot.n, dtype=bool)
         self.applied = np.zeros(robot.n)
+        # of the last command given to step() (also one whose step raised): saturated or
+        # non-finite entries, (n,) bool
+        self.limited = np.zeros(robot.n, dtype=bool)
         self.steps = 0
         self._measured = None     # (p, v, single-point terms) of the last measure()
 
@@ -117,8 +120,10 @@ class PlantSimulator:
         would leave the workspace.
 
         Classic RK4 on (p, v) with pddot from the forward dynamics above.  The first stage
-        reuses the terms :meth:`measure` computed at this very state, if it did."""
-        applied, _ = self.limit(tau)
+        reuses the terms :meth:`measure` computed at this very state, if it did.
+        ``limited`` is set to the command's saturated or non-finite entries first, so it
+        describes the command even when the step raises."""
+        applied, self.limited = self.limit(tau)
         torque = applied.tolist()
         force = None if external_force is None else \
             np.asarray(external_force, dtype=float).tolist()

@@ -237,9 +237,6 @@ class PlantNode(Node):
                 self._apply_failures()
                 self.get_logger().warning(f'scheduled failure: actuator {self.scheduled[0]} '
                                           f'stops producing torque at t = {self.sim.time:.3f} s')
-        _, saturated = self.sim.limit(tau)
-        if saturated.any():
-            self.saturated_steps += 1
         try:
             self.sim.step(tau, self.external_force)
         except (UnreachableError, np.linalg.LinAlgError) as exc:
@@ -248,6 +245,8 @@ class PlantNode(Node):
             self.log('workspace', f'simulation would leave the workspace: {exc}; holding '
                      'still', 'error')
             self.sim.velocity[:] = 0.0
+        if self.sim.limited.any():
+            self.saturated_steps += 1
 
     def _publish_state(self, resend=False):
         ns = self.sim.steps * self.dt_ns
