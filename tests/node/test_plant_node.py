@@ -164,3 +164,22 @@ def test_real_time_safe_stop(ros_node, io, tmp_path):
         assert values(diags.find('plant', 'safe stop')[0])['safe_stop'] == 'True'
     finally:
         assert plant.stop() == 0, plant.output()
+    # SIGINT is a stop request seen between callbacks, not an exception inside one (before,
+    # about one stop in eight of a busy real-time plant logged a traceback)
+    assert 'Traceback' not in plant.output() and 'Exception in' not in plant.output()
+
+
+def test_sigterm_stops_a_busy_plant_cleanly(ros_node, io, tmp_path):
+    """SIGTERM (docker stop, a process manager) ends a real-time plant stepping at 1 kHz in
+    its safe stop with status 0 and no traceback, as SIGINT does."""
+    import signal
+    states, poses, pub, diags = io
+    poses.clear()
+    plant = start_node('plant', tmp_path, ['lockstep:=false'], label='plant_term')
+    try:
+        spin_until(ros_node, lambda: len(poses) > 100, 20.0, '100 poses', [plant])
+        plant.process.send_signal(signal.SIGTERM)
+        assert plant.process.wait(10.0) == 0, plant.output()
+    finally:
+        plant.stop()
+    assert 'Traceback' not in plant.output() and 'Exception in' not in plant.output()

@@ -1,12 +1,15 @@
 """Plumbing shared by the redelta nodes: clean start/stop, diagnostics, dropped messages."""
 
+import signal
 import sys
+import threading
 import time
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
 
 from . import qos
 from .parameters import Spec, StartupError, one_of
@@ -34,23 +37,67 @@ def make_executor(kind):
     return SingleThreadedExecutor()
 
 
-def spin(executor, kind):
-    """Spin until shutdown.  The EventsExecutor's own spin() of rclpy 7.1 hangs without
-    firing timers (seen here with a single steady timer), so it is driven by spin_once, which
-    returns on every event and on shutdown (the context wakes it)."""
+class StopSignal:
+    """SIGINT and SIGTERM as a stop request that the spin loop sees between callbacks.
+
+    rclpy's own handler would shut the context down and raise KeyboardInterrupt wherever
+    the main thread is, often inside a callback (a safe-stop computation, a publish): the
+    node then logged a traceback and "context is invalid" errors on every stop.  Here the
+    first signal only sets the request (and calls ``on_stop`` callbacks, e.g. to end a
+    wall-clock wait); a second SIGINT raises KeyboardInterrupt, for a node that does not
+    stop.  :meth:`install` needs ``rclpy.init(signal_handler_options=SignalHandlerOptions.NO)``
+    (:func:`init_ros`)."""
+
+    def __init__(self):
+        self.event = threading.Event()
+        self.on_stop = []
+
+    def install(self):
+        signal.signal(signal.SIGINT, self._handle)
+        signal.signal(signal.SIGTERM, self._handle)
+        return self
+
+    def _handle(self, signum, frame):
+        if self.event.is_set() and signum == signal.SIGINT:
+            raise KeyboardInterrupt
+        self.event.set()
+        for callback in self.on_stop:
+            callback()
+
+    def __bool__(self):
+        return self.event.is_set()
+
+
+def init_ros(args=None):
+    """rclpy.init without rclpy's signal handlers; returns the installed :class:`StopSignal`."""
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    return StopSignal().install()
+
+
+def spin(executor, kind, stop, node):
+    """Spin until ``stop`` (a :class:`StopSignal`) is requested or the context shuts down.
+
+    Driven by spin_once so that the request is seen between callbacks.  The EventsExecutor's
+    own spin() of rclpy 7.1 hangs without firing timers anyway (seen here with a single steady
+    timer); its spin_once returns on every event and after the timeout.  The wait-set executor
+    creates a timer per spin_once with a timeout, so it waits without one and a steady wake
+    timer on ``node`` bounds how long a stop request waits (0.2 s)."""
     if kind == 'events':
-        while rclpy.ok():
+        while not stop and rclpy.ok():
             executor.spin_once(timeout_sec=0.1)
     else:
-        executor.spin()
+        wake = node.create_timer(0.2, lambda: None, clock=STEADY)
+        while not stop and rclpy.ok():
+            executor.spin_once()
+        node.destroy_timer(wake)
 
 
 def run_node(factory, args=None, name='redelta node'):
-    """rclpy.init, build the node with ``factory()``, spin the executor its ``executor``
-    parameter names (SingleThreadedExecutor for nodes without one) until SIGINT/shutdown.
-    A StartupError is logged as one clear line and the process exits with status 2 (no
-    traceback)."""
-    rclpy.init(args=args)
+    """Init rclpy (:func:`init_ros`), build the node with ``factory()``, spin the executor its
+    ``executor`` parameter names (SingleThreadedExecutor for nodes without one) until SIGINT,
+    SIGTERM or shutdown, then destroy the node and shut down.  A StartupError is logged as
+    one clear line and the process exits with status 2 (no traceback)."""
+    stop = init_ros(args)
     node = None
     code = 0
     try:
@@ -60,19 +107,12 @@ def run_node(factory, args=None, name='redelta node'):
             else 'single_threaded'
         executor = make_executor(kind)
         executor.add_node(node)
-        spin(executor, kind)
+        spin(executor, kind, stop, node)
     except StartupError as exc:
         print(f'[{name}] cannot start: {exc}', file=sys.stderr, flush=True)
         code = 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except Exception:
-        # Under load SIGINT can shut the context down between the wait set reporting a
-        # message and the executor taking it; rclpy then raises from take_message
-        # (RuntimeError, "Unable to convert call argument"; cf. ros/joint_state_publisher#117).
-        # After a requested shutdown that is a clean stop, anything else is a real failure.
-        if rclpy.ok():
-            raise
     finally:
         if node is not None:
             node.destroy_node()

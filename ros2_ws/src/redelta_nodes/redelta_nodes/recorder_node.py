@@ -24,7 +24,6 @@ SIGTERM: the queued messages are drained, the bag is closed (metadata.yaml), exi
 Bad parameters or an output that cannot be created: error on stderr, nothing created, exit 2.
 """
 
-import signal
 import sys
 from bisect import bisect_right
 from collections import deque
@@ -39,11 +38,11 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.signals import SignalHandlerOptions
 
 from redelta_core.bags import STORAGES, BagError, BagWriter
 from redelta_nodes.bag_support import (UnknownTypeError, bag_qos, message_class,
                                        parameter_value)
+from redelta_nodes.common import init_ros
 
 EXIT_BAD_INPUT = 2
 CLOCK_TOPIC = '/clock'
@@ -349,10 +348,7 @@ class RecorderNode(Node):
 def main(args=None):
     # Our own SIGINT/SIGTERM handling: stop spinning, drain what DDS already delivered, close
     # the bag; rclpy's default handler would shut the context down before we can drain.
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop = []
-    signal.signal(signal.SIGINT, lambda *_: stop.append(True))
-    signal.signal(signal.SIGTERM, lambda *_: stop.append(True))
+    stop = init_ros(args)
     node = None
     try:
         try:

@@ -23,7 +23,6 @@ Bad input (missing, truncated or corrupt bag, unknown message type, requested to
 no message after the offset, bad parameter): error naming the file and the problem, exit 2.
 """
 
-import signal
 import sys
 import threading
 import time
@@ -37,11 +36,11 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.signals import SignalHandlerOptions
 
 from redelta_core.bags import BagError, BagReader, playback_schedule, released_until
 from redelta_nodes.bag_support import (UnknownTypeError, message_class, parameter_value,
                                        replay_qos)
+from redelta_nodes.common import init_ros
 
 EXIT_BAD_INPUT = 2
 CLOCK_TOPIC = '/clock'
@@ -243,16 +242,7 @@ class ReplayNode(Node):
 
 
 def main(args=None):
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop = threading.Event()
-    stop.node = None
-
-    def on_signal(*_):
-        stop.set()
-        if stop.node is not None:
-            stop.node.stop_event.set()   # ends a wall-clock playback wait at once
-    signal.signal(signal.SIGINT, on_signal)
-    signal.signal(signal.SIGTERM, on_signal)
+    stop = init_ros(args)
     node = None
     try:
         try:
@@ -260,12 +250,12 @@ def main(args=None):
         except (ReplayError, BagError, ParameterException) as exc:
             print(f'replay: error: {exc}', file=sys.stderr)
             return EXIT_BAD_INPUT
-        stop.node = node
+        stop.on_stop.append(node.stop_event.set)   # ends a wall-clock playback wait at once
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         if not node.use_sim_time:
             node.wall_playback()
-        while not stop.is_set() and rclpy.ok():
+        while not stop and rclpy.ok():
             if node.finished.is_set() and node.params['exit_at_end']:
                 node.wait_acknowledged()
                 node.get_logger().info(f'replay finished: {node.published} messages')
