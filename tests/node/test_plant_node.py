@@ -174,9 +174,12 @@ def test_sigterm_stops_a_busy_plant_cleanly(ros_node, io, tmp_path):
     its safe stop with status 0 and no traceback, as SIGINT does."""
     import signal
     states, poses, pub, diags = io
-    poses.clear()
     plant = start_node('plant', tmp_path, ['lockstep:=false'], label='plant_term')
     try:
+        # its own output, not poses: the reader may still hold those of the previous plant
+        spin_until(ros_node, lambda: 'safe stop engaged' in plant.output(), 20.0,
+                   'the plant stepping in its safe stop', [plant])
+        poses.clear()
         spin_until(ros_node, lambda: len(poses) > 100, 20.0, '100 poses', [plant])
         plant.process.send_signal(signal.SIGTERM)
         assert plant.process.wait(10.0) == 0, plant.output()

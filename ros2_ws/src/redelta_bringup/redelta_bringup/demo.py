@@ -128,6 +128,8 @@ def analyse(run, robot, plan, dt, fail_time=None):
         'real_time_factor': num(plant, 'real_time_factor') or steps * dt / run.wall_duration,
         'real_time_factor_monitor': steps * dt / run.wall_duration,
         'wall_time_s': run.wall_duration,
+        # CPU time of each process (and of this monitor) per simulated step, from /proc
+        'cpu_ms_per_step': {k: round(v, 4) for k, v in run.cpu_per_step().items()},
         'diagnostic_events': run.diagnostic_log[-20:],
     }
     if fail_time is not None:
@@ -223,6 +225,9 @@ def summary(report):
                  f"{report['plant_step_wall_p50_us']} us)")
     lines.append(f"  real-time factor       {report['real_time_factor']:.3f} (plant's count; "
                  f"{report['real_time_factor_monitor']:.3f} as the recording monitor saw it)")
+    if report.get('cpu_ms_per_step'):
+        lines.append('  CPU per step           ' + ', '.join(
+            f'{k} {v:.3f}' for k, v in report['cpu_ms_per_step'].items()) + ' ms')
     return '\n'.join(lines)
 
 
