@@ -4,8 +4,6 @@ throughput.  Figures only; nothing is asserted."""
 
 import os
 import shutil
-import signal
-import subprocess
 import tempfile
 import time
 from pathlib import Path
@@ -22,21 +20,10 @@ def _environment():
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 
 
-def _start(name, ros_args, log):
-    from redelta_bringup.chain import find_executable
-    return subprocess.Popen([str(find_executable(name)), '--ros-args', *ros_args],
-                            stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
-
-
-def _stop(proc):
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(10)
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait(5)
-    return proc.returncode
+def _start(name, ros_args, log_path):
+    from redelta_bringup.chain import NodeProcess, find_executable
+    return NodeProcess([find_executable(name), '--ros-args', *ros_args], log_path,
+                       name).start()
 
 
 def _spin_until(node, predicate, timeout):
@@ -48,11 +35,6 @@ def _spin_until(node, predicate, timeout):
         rclpy.spin_once(node, timeout_sec=0.01)
 
 
-def _cpu_seconds(pid):
-    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
-
-
 def bench_recorder(node, work):
     import rclpy
     from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -61,32 +43,31 @@ def bench_recorder(node, work):
     qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
     pubs = [node.create_publisher(JointState, f'/bench/t{i}', qos) for i in range(TOPICS)]
     bag = work / 'rec'
-    with open(work / 'recorder.log', 'w') as log:
-        proc = _start('recorder', ['-r', '__ns:=/bench', '-p', f'output:={bag}',
-                                   '-p', 'include_topics:=[""]'], log)
-        try:
-            _spin_until(node, lambda: all(p.get_subscription_count() for p in pubs), 30)
-            cpu0 = _cpu_seconds(proc.pid)
-            msg = JointState(name=['a', 'b', 'c', 'd'], position=[1.0] * 4, velocity=[2.0] * 4,
-                             effort=[3.0] * 4)
-            sent = [0]
-            count = int(RECORD_S * 1000)
+    proc = _start('recorder', ['-r', '__ns:=/bench', '-p', f'output:={bag}',
+                               '-p', 'include_topics:=[""]'], work / 'recorder.log')
+    try:
+        _spin_until(node, lambda: all(p.get_subscription_count() for p in pubs), 30)
+        cpu0 = proc.cpu_seconds()
+        msg = JointState(name=['a', 'b', 'c', 'd'], position=[1.0] * 4, velocity=[2.0] * 4,
+                         effort=[3.0] * 4)
+        sent = [0]
+        count = int(RECORD_S * 1000)
 
-            def tick():
-                if sent[0] < count:
-                    for pub in pubs:
-                        pub.publish(msg)
-                    sent[0] += 1
-            timer = node.create_timer(0.001, tick)
-            start = time.monotonic()
-            _spin_until(node, lambda: sent[0] >= count, 120)
-            wall = time.monotonic() - start
-            node.destroy_timer(timer)
-            for pub in pubs:
-                pub.wait_for_all_acked(rclpy.duration.Duration(seconds=10))
-            cpu = _cpu_seconds(proc.pid) - cpu0
-        finally:
-            _stop(proc)
+        def tick():
+            if sent[0] < count:
+                for pub in pubs:
+                    pub.publish(msg)
+                sent[0] += 1
+        timer = node.create_timer(0.001, tick)
+        start = time.monotonic()
+        _spin_until(node, lambda: sent[0] >= count, 120)
+        wall = time.monotonic() - start
+        node.destroy_timer(timer)
+        for pub in pubs:
+            pub.wait_for_all_acked(rclpy.duration.Duration(seconds=10))
+        cpu = proc.cpu_seconds() - cpu0
+    finally:
+        proc.stop()
     with Reader(bag) as reader:
         recorded = reader.message_count
     published = count * TOPICS
@@ -117,13 +98,12 @@ def bench_replay(node, work, rate):
     sub = node.create_subscription(
         Header, '/bench/replayed', on_message,
         QoSProfile(depth=2 * REPLAY_N, reliability=ReliabilityPolicy.RELIABLE), raw=True)
-    with open(work / f'replay_{rate}.log', 'w') as log:
-        proc = _start('replay', ['-p', f'bag:={bag}', '-p', f'rate:={rate}',
-                                 '-p', 'wait_for_subscribers:=1'], log)
-        try:
-            _spin_until(node, lambda: len(arrival) >= REPLAY_N, 60)
-        finally:
-            _stop(proc)
+    proc = _start('replay', ['-p', f'bag:={bag}', '-p', f'rate:={rate}',
+                             '-p', 'wait_for_subscribers:=1'], work / f'replay_{rate}.log')
+    try:
+        _spin_until(node, lambda: len(arrival) >= REPLAY_N, 60)
+    finally:
+        proc.stop()
     node.destroy_subscription(sub)
     index = np.array(sorted(arrival))
     times = np.array([arrival[k] for k in index], dtype=float)

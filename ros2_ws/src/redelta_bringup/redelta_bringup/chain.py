@@ -130,6 +130,18 @@ class NodeProcess:
     def output(self):
         return self.log_path.read_text() if self.log_path.exists() else ''
 
+    def cpu_seconds(self):
+        """CPU time (user + system, s) the process has used so far, from /proc (Linux);
+        None when it cannot be read (not started, already reaped, not Linux)."""
+        if self.process is None:
+            return None
+        try:
+            fields = Path(f'/proc/{self.process.pid}/stat').read_text().rsplit(')', 1)[1]
+            utime, stime = fields.split()[11:13]
+        except (OSError, IndexError, ValueError):
+            return None
+        return (int(utime) + int(stime)) / os.sysconf('SC_CLK_TCK')
+
     def __enter__(self):
         return self.start()
 
@@ -399,14 +411,10 @@ class ChainRun:
         """CPU time (user + system, s) of every node process and of this one (the monitor),
         from /proc (Linux); {} where it cannot be read."""
         out = {}
-        tick = os.sysconf('SC_CLK_TCK')
         for proc in self.processes:
-            try:
-                fields = Path(f'/proc/{proc.process.pid}/stat').read_text().rsplit(')', 1)[1]
-                utime, stime = fields.split()[11:13]
-                out[proc.label] = (int(utime) + int(stime)) / tick
-            except (OSError, IndexError, ValueError):
-                pass
+            seconds = proc.cpu_seconds()
+            if seconds is not None:
+                out[proc.label] = seconds
         out['monitor'] = time.process_time()
         return out
 
