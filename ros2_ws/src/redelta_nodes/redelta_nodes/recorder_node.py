@@ -47,7 +47,10 @@ from redelta_nodes.common import init_ros
 EXIT_BAD_INPUT = 2
 CLOCK_TOPIC = '/clock'
 DRAIN_BATCH = 100             # messages taken per callback beyond the one handed out
-SETTLE_NS = 20_000_000        # sim time: a message waits at most this long for its /clock
+# Sim time: a message waits at most this long (wall) for the /clock that dates it; normally a
+# later /clock settles it within a step.  20 ms stamped a message one step early in 2 of 12
+# runs with four busy processes on the machine (tests/node/test_recorder.py), 1 s in none.
+SETTLE_NS = 1_000_000_000
 CLOCK_HISTORY = 10000         # /clock samples kept for stamping (10 s at 1 kHz)
 
 
