@@ -6,6 +6,8 @@ taken from the bags by stamp, and the recorded run's bag is checked against what
 monitor of the chain saw.
 """
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 import rclpy
@@ -59,6 +61,12 @@ def recorded_run(tmp_path, label, upstream, plant, n):
                        30.0, 'recorder subscribed to reference and joint_command', waiting)
         finally:
             probe.destroy_node()
+        # the plant starts only once the recorder reads its joint_states and platform_pose
+        # too (discovery of the plant may take longer than the run on a loaded machine)
+        plant = replace(plant, overrides={
+            **plant.overrides,
+            'wait_for_subscribers': plant.overrides['wait_for_subscribers'] + 1,
+            'wait_for_pose_subscribers': plant.overrides['wait_for_pose_subscribers'] + 1})
         run = ChainRun([plant], n, STEPS, logs).run(timeout=120)
     finally:
         codes = {p.label: p.stop() for p in reversed(waiting)}
@@ -73,6 +81,7 @@ def commands_by_step(bag, n):
     commands = np.full((STEPS, n), np.nan)
     with Reader(bag) as reader:
         connections = [c for c in reader.connections if c.topic == '/delta/joint_command']
+        assert connections, f'{bag}: no /delta/joint_command'   # () would read every topic
         for _, _, data in reader.messages(connections):
             msg = deserialize_message(bytes(data), JointState)
             k = (msg.header.stamp.sec * NS + msg.header.stamp.nanosec) // 1_000_000
@@ -92,6 +101,7 @@ def poses_by_step(bag):
     poses = {}
     with Reader(bag) as reader:
         connections = [c for c in reader.connections if c.topic == '/delta/platform_pose']
+        assert connections, f'{bag}: no /delta/platform_pose'   # () would read every topic
         for _, _, data in reader.messages(connections):
             msg = deserialize_message(bytes(data), PoseStamped)
             k = (msg.header.stamp.sec * NS + msg.header.stamp.nanosec) // 1_000_000
@@ -123,9 +133,7 @@ def test_replayed_reference_reproduces_joint_commands(tmp_path, rclpy_context):
     replayed = commands_by_step(bag2, robot.n)
     # bit-identical torques at every step (not approximately equal)
     np.testing.assert_array_equal(replayed, recorded)
-    # the platform moved the same way (poses as recorded, from when the recorder found the
-    # topic, a moment after the plant started)
+    # the platform moved the same way, bit for bit, at every step
     poses, poses2 = poses_by_step(bag), poses_by_step(bag2)
-    common = sorted(set(poses) & set(poses2))
-    assert len(common) > STEPS // 2
-    assert all(poses[k] == poses2[k] for k in common)
+    assert set(range(STEPS)) <= set(poses) and set(range(STEPS)) <= set(poses2)
+    assert all(poses[k] == poses2[k] for k in range(STEPS))
