@@ -229,6 +229,7 @@ def test_sim_time_stamp_is_the_clock_in_effect_when_sent(node, tmp_path):
         for topic in topics:
             cls, _, index = TOPICS[topic]
             connections = [c for c in reader.connections if c.topic == topic]
+            assert len(connections) == 1, topic      # () would read every topic
             got = [(t, index(deserialize_message(bytes(d), cls)))
                    for _, t, d in reader.messages(connections)]
             assert [k for _, k in got] == list(range(steps)), topic
