@@ -6,8 +6,6 @@ taken from the bags by stamp, and the recorded run's bag is checked against what
 monitor of the chain saw.
 """
 
-from dataclasses import replace
-
 import numpy as np
 import pytest
 import rclpy
@@ -16,7 +14,7 @@ from rosbags.rosbag2 import Reader
 from geometry_msgs.msg import PoseStamped
 from sensor_msgs.msg import JointState
 
-from redelta_bringup.chain import ChainRun, NodeSpec, chain_specs
+from redelta_bringup.chain import ChainRun, NodeSpec, chain_specs, wait_for_a_recorder
 from redelta_core import load_robot
 from ros_support import REPO, NodeProcess, spin_until
 
@@ -63,10 +61,7 @@ def recorded_run(tmp_path, label, upstream, plant, n):
             probe.destroy_node()
         # the plant starts only once the recorder reads its joint_states and platform_pose
         # too (discovery of the plant may take longer than the run on a loaded machine)
-        plant = replace(plant, overrides={
-            **plant.overrides,
-            'wait_for_subscribers': plant.overrides['wait_for_subscribers'] + 1,
-            'wait_for_pose_subscribers': plant.overrides['wait_for_pose_subscribers'] + 1})
+        plant, = wait_for_a_recorder([plant])
         run = ChainRun([plant], n, STEPS, logs).run(timeout=120)
     finally:
         codes = {p.label: p.stop() for p in reversed(waiting)}

@@ -11,7 +11,7 @@ import os
 import signal
 import subprocess
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -180,6 +180,20 @@ def chain_specs(config, robot, task, cycles=None, method='qp', weighting='energy
     return [NodeSpec(name, config / 'nodes' / f'{name}.yaml', specs[name]) for name in NODES]
 
 
+# The start-up gates of the lockstep chain that count the readers of a per-step topic.
+_READER_GATES = {'plant': ('wait_for_subscribers', 'wait_for_pose_subscribers'),
+                 'distributor': ('wait_for_subscribers',)}
+
+
+def wait_for_a_recorder(specs):
+    """``specs`` (new NodeSpecs, the given ones unchanged) whose plant and distributor also
+    wait for a recorder: one more reader of joint_states, platform_pose and joint_command
+    before step 0, so that a bag recorder loses nothing to discovery."""
+    return [replace(spec, overrides={**spec.overrides, **{
+        key: spec.overrides[key] + 1 for key in _READER_GATES.get(spec.executable, ())}})
+        for spec in specs]
+
+
 class ChainRun:
     """Start ``specs`` as processes, record the topics, stop everything on exit.
 
@@ -210,7 +224,6 @@ class ChainRun:
                              f'subset of {list(RECORDED)}')
         self.record = tuple(record)
         self.env = dict(isolate_ros_environment(dict(os.environ) if env is None else env))
-        self.env.setdefault('PYTHONUNBUFFERED', '1')
         self.processes = []
         self.on_node = on_node
         self.joint_names = None if joint_names is None else list(joint_names)
@@ -434,5 +447,5 @@ class ChainRun:
         return self.wall['last_step'] - self.wall['first_step']
 
 
-__all__ = ['ChainRun', 'NodeSpec', 'chain_specs', 'find_config_dir', 'find_executable',
-           'isolate_ros_environment']
+__all__ = ['ChainRun', 'NodeProcess', 'NodeSpec', 'chain_specs', 'find_config_dir',
+           'find_executable', 'isolate_ros_environment', 'wait_for_a_recorder']

@@ -21,7 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .chain import ChainRun, NodeSpec, chain_specs, find_config_dir, isolate_ros_environment
+from .chain import (ChainRun, NodeSpec, chain_specs, find_config_dir, isolate_ros_environment,
+                    wait_for_a_recorder)
 
 SETTLE = 0.1    # s simulated after the last cycle
 
@@ -55,11 +56,7 @@ def node_specs(args, config, robot_path, task_path, start, steps):
                         args.weighting, args.payload, fail_actuator=args.fail_actuator,
                         fail_time=args.fail_time, start=start, max_steps=steps)
     if not args.no_bag:
-        plant = next(s for s in specs if s.executable == 'plant')
-        plant.overrides['wait_for_subscribers'] += 1          # joint_states: + the recorder
-        plant.overrides['wait_for_pose_subscribers'] += 1     # platform_pose: + the recorder
-        distributor = next(s for s in specs if s.executable == 'distributor')
-        distributor.overrides['wait_for_subscribers'] += 1    # joint_command: + the recorder
+        specs = wait_for_a_recorder(specs)
         specs.insert(0, NodeSpec('recorder', config / 'nodes' / 'recorder.yaml',
                                  {'output': str(Path(args.output) / 'bag'),
                                   'use_sim_time': True}))
