@@ -42,17 +42,22 @@ def coverage(run):
     return np.mean(np.isfinite(run.error))
 
 
+def lost_steps(run, steps=None):
+    """{kind: steps without a (finite) sample} of pose, reference and command, among the
+    first ``steps`` (all if None)."""
+    return {k: np.flatnonzero(~np.all(np.isfinite(getattr(run, k)[:steps]), axis=1))
+            for k in ('pose', 'reference', 'command')}
+
+
 def check_clean(run):
     assert all(code == 0 for code in run.exit_codes.values()), (run.exit_codes, run.logs())
     # Nothing of the start is lost to discovery: the plant waits for its pose and state
     # readers, the distributor for its command readers, the references are transient-local.
     # Later the monitor (in this process) loses samples only when the whole process is held
     # up for longer than the writers' history of 1000 samples lasts (test_frozen_monitor...).
-    start = {k: np.flatnonzero(~np.all(np.isfinite(getattr(run, k)[:100]), axis=1))
-             for k in ('pose', 'reference', 'command')}
+    start = lost_steps(run, 100)
     assert all(len(v) == 0 for v in start.values()), start
-    missing = {k: np.flatnonzero(~np.all(np.isfinite(getattr(run, k)), axis=1))
-               for k in ('pose', 'reference', 'command')}
+    missing = lost_steps(run)
     assert coverage(run) > 0.9, {k: (len(v), v[:5], v[-5:]) for k, v in missing.items()}
 
 
@@ -221,8 +226,7 @@ def test_frozen_monitor_loses_no_sample(tmp_path_factory):
     run = run_chain(tmp_path_factory, 'frozen', on_node=freeze)
     assert freeze.child is not None and freeze.child.wait(timeout=10.0) == 0
     assert all(code == 0 for code in run.exit_codes.values()), run.exit_codes
-    lost = {k: np.flatnonzero(~np.all(np.isfinite(getattr(run, k)), axis=1))
-            for k in ('pose', 'reference', 'command')}
+    lost = lost_steps(run)
     assert all(len(v) == 0 for v in lost.values()), lost
     assert np.max(run.error) < 1e-4
 

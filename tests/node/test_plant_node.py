@@ -102,10 +102,11 @@ def test_lockstep_plant(ros_node, io, tmp_path):
         state4 = [m for m in states if step_of(m) == 4][-1]
         np.testing.assert_allclose(state4.effort, [100.0, -100.0, 0.0, 0.0])
         # ... and counted: only that step (a failed actuator is no saturation)
-        spin_until(ros_node, lambda: [st for st in diags.find('plant', 'steps=4')
-                                      if values(st)['steps'] == '4'], 10.0,
-                   'plant diagnostics after step 4', procs)
-        status = [st for st in diags.find('plant', 'steps=4') if values(st)['steps'] == '4'][-1]
+
+        def after_step_4():
+            return [st for st in diags.find('plant', 'steps=4') if values(st)['steps'] == '4']
+        spin_until(ros_node, after_step_4, 10.0, 'plant diagnostics after step 4', procs)
+        status = after_step_4()[-1]
         assert values(status)['saturated_steps'] == '1', values(status)
 
         # bad runtime parameters are rejected with a reason

@@ -169,7 +169,7 @@ class ActuatorFailureDetector:
         mismatch = np.abs(applied - commanded) > self.tolerance * magnitude
         if self.max_simultaneous is not None and \
                 np.count_nonzero(informative & mismatch & ~self.failed) > self.max_simultaneous:
-            return np.flatnonzero(np.zeros_like(self.failed))    # not our command: no evidence
+            return np.empty(0, dtype=np.intp)    # not our command: no evidence
         self.count = np.where(informative, np.where(mismatch, self.count + 1, 0), self.count)
         new = (self.count >= self.samples) & ~self.failed
         self.failed |= new

@@ -125,8 +125,7 @@ class PlantSimulator:
         describes the command even when the step raises."""
         applied, self.limited = self.limit(tau)
         torque = applied.tolist()
-        force = None if external_force is None else \
-            np.asarray(external_force, dtype=float).tolist()
+        force = _optional_floats(external_force)
         dt, half = self.dt, 0.5 * self.dt
         p, v = self.position.tolist(), self.velocity.tolist()
         measured = self._measured
