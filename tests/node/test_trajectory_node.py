@@ -41,6 +41,21 @@ def tick(traj, step):
     traj['clock'].publish(msg)
 
 
+def tick_until(ros_node, traj, step, predicate, what, timeout=10.0):
+    """Publish /clock = ``step`` every 0.2 s, as the plant re-sends it, until ``predicate()``.
+    The graph may show a /clock subscriber (the node's time source) before the node's own
+    reader has matched this publisher, and a volatile sample sent before that is lost."""
+    import time
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        if time.monotonic() > deadline:
+            raise TimeoutError(f'no {what} within {timeout} s')
+        tick(traj, step)
+        resend = time.monotonic() + 0.2
+        spin_until(ros_node, lambda: predicate() or time.monotonic() > resend, timeout, what,
+                   [traj['proc']])
+
+
 def by_step(refs):
     out = {}
     for m in refs:
@@ -55,12 +70,8 @@ def test_runs_ahead_of_the_clock_and_matches_the_plan(ros_node, traj):
     task = load_task(CONFIG / 'tasks' / 'pick_and_place.yaml')
     task.cycles = 1
     plan = plan_task(ROBOT, task)
-    tick(traj, 0)
-    spin_until(ros_node, lambda: len(by_step(traj['refs'])) >= 21, 10.0, 'steps 0..20',
-               [traj['proc']])
-    tick(traj, 100)
-    spin_until(ros_node, lambda: 120 in by_step(traj['refs']), 10.0, 'steps up to 120',
-               [traj['proc']])
+    tick_until(ros_node, traj, 0, lambda: len(by_step(traj['refs'])) >= 21, 'steps 0..20')
+    tick_until(ros_node, traj, 100, lambda: 120 in by_step(traj['refs']), 'steps up to 120')
     got = by_step(traj['refs'])
     assert sorted(got) == list(range(121))          # every step once, none skipped
     for k in (0, 7, 60, 120):
@@ -98,9 +109,8 @@ def test_goal_retargets_online(ros_node, traj):
     traj['goal'].publish(msg)
     spin_until(ros_node, lambda: traj['diags'].find('trajectory', 'goal accepted'), 10.0,
                'goal accepted', [traj['proc']])
-    tick(traj, 2000)                                # 2 s later: arrived and at rest
-    spin_until(ros_node, lambda: 2020 in by_step(traj['refs']), 10.0, 'step 2020',
-               [traj['proc']])
+    # 2 s later: arrived and at rest
+    tick_until(ros_node, traj, 2000, lambda: 2020 in by_step(traj['refs']), 'step 2020')
     got = by_step(traj['refs'])
     np.testing.assert_allclose(got[2020][0], goal, atol=1e-12)
     np.testing.assert_allclose(got[2020][1], 0.0, atol=1e-12)
