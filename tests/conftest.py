@@ -2,11 +2,20 @@
 
 Each test run gets a ROS_DOMAIN_ID of its own and localhost-only discovery, set here before any
 test module imports rclpy, so that concurrent runs on one machine never see each other.
+
+Hypothesis runs under the 'redelta' profile: the same examples on every run and machine
+(derandomize), no example database, no per-example deadline (the shared CI machines are too
+uneven for one).  Its other caches go to the temporary directory, not to .hypothesis/ in the
+working tree.  ``pytest --hypothesis-profile=explore`` draws fresh random examples on every run
+instead (same counts), for hunting defects locally.
 """
 
 import os
 import sys
+import tempfile
 from pathlib import Path
+
+from hypothesis import settings
 
 REPO = Path(__file__).resolve().parents[1]
 CONFIG = REPO / 'config'
@@ -18,5 +27,12 @@ if 'REDELTA_TEST_DOMAIN_ID' not in os.environ:
 os.environ['ROS_DOMAIN_ID'] = os.environ['REDELTA_TEST_DOMAIN_ID']
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('MPLBACKEND', 'Agg')
+
+os.environ.setdefault('HYPOTHESIS_STORAGE_DIRECTORY',
+                      str(Path(tempfile.gettempdir()) / 'redelta-hypothesis'))
+settings.register_profile('redelta', derandomize=True, database=None, deadline=None,
+                          max_examples=50)
+settings.register_profile('explore', settings.get_profile('redelta'), derandomize=False)
+settings.load_profile('redelta')
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))

@@ -76,6 +76,12 @@ def robot_from_dict(data, source='<dict>', rod_model='exact'):
     for key in INERTIA_KEYS:
         if key not in inertia:
             raise RobotConfigError(source, f'inertia.{key}', 'missing')
+    # The shared values are checked here, not only where an arm uses them: a file is invalid
+    # with an invalid number in it even when every arm overrides that key.
+    for key in GEOMETRY_KEYS:
+        _number(source, f'geometry.{key}', geometry[key], positive=True)
+    for key in INERTIA_KEYS:
+        _number(source, f'inertia.{key}', inertia[key], non_negative=True)
 
     arms = data['arms']
     if not isinstance(arms, list):
@@ -110,18 +116,19 @@ def robot_from_dict(data, source='<dict>', rod_model='exact'):
             label = f'{where}.{key}' if key in arm else f'geometry.{key}'
             columns[key].append(_number(source, label, arm.get(key, geometry[key]),
                                         positive=True))
+        labels = {key: f'{where}.{key}' if key in arm else f'inertia.{key}'
+                  for key in ARM_INERTIA_KEYS}
         for key in ARM_INERTIA_KEYS:
-            label = f'{where}.{key}' if key in arm else f'inertia.{key}'
-            columns[key].append(_number(source, label, arm.get(key, inertia[key]),
+            columns[key].append(_number(source, labels[key], arm.get(key, inertia[key]),
                                         non_negative=True))
         inertia_about_joint = columns['upper_arm_inertia'][-1]
         lower_bound = columns['upper_arm_mass'][-1] * columns['upper_arm_com'][-1] ** 2
         if inertia_about_joint < lower_bound * (1.0 - 1e-12):
-            key = (f'{where}.upper_arm_inertia' if 'upper_arm_inertia' in arm
-                   else 'inertia.upper_arm_inertia')
             raise RobotConfigError(
-                source, key, f'{inertia_about_joint} kg m^2 is below m r_c^2 = {lower_bound:.6g}'
-                ' kg m^2, impossible for a body of that mass and centre of mass')
+                source, labels['upper_arm_inertia'],
+                f'{inertia_about_joint} kg m^2 is below m r_c^2 = {lower_bound:.6g} kg m^2 '
+                f"(m: {labels['upper_arm_mass']}, r_c: {labels['upper_arm_com']}), impossible "
+                'for a body of that mass and centre of mass')
         joint_name = arm.get('joint_name', f'arm_{index + 1}_joint')
         if not isinstance(joint_name, str) or not joint_name:
             raise RobotConfigError(source, f'{where}.joint_name',

@@ -26,7 +26,15 @@ bound it *is* the QP optimum, so OSQP is called only when some bound is active.
 Best effort: when W cannot be realised inside the box the result is lexicographic: first the
 torques inside the box that minimise |J^T tau - W|^2 (the force achieved, F* = J^T tau, is
 unique since the objective is strictly convex in F), then, among those, the one minimising
-tau^T H tau.  Both stages are OSQP problems set up once.
+tau^T H tau.  Both stages are OSQP problems set up once.  A wrench beyond 1e6 times the
+largest force the working actuators can produce, b = sum_i max_j |J_ij| max(|torque_min_i|,
+|torque_max_i|) (so |J^T tau|_inf <= b inside the limits), is first brought back along its
+own direction to that distance D = 1e6 b: OSQP, which cannot represent bounds beyond 1e30 and
+whose tolerances are relative to the data, never sees the raw number, and the result no
+longer depends on the magnitude.  The least-squares optimum at distance D pushes along W
+within |F|_max^2 / (2 D) <= 1.5e-6 b of the most the torque box allows (the limit as the
+distance grows).  'pinv' does the same only where its minimum-norm torques would overflow:
+its saturated result depends on the direction of W alone.
 
 Never raises inside :meth:`TorqueDistributor.solve` for bad numbers: the returned torques are
 always finite and inside [torque_min, torque_max] (disabled actuators exactly 0), and the
@@ -34,6 +42,8 @@ always finite and inside [torque_min, torque_max] (disabled actuators exactly 0)
 """
 
 import enum
+import math
+import sys
 import time
 from dataclasses import dataclass
 
@@ -52,8 +62,50 @@ _RESIDUAL_TOLERANCE = 1e-6
 _RESIDUAL_RELATIVE = 1e-10
 
 
+# Wrenches beyond this multiple of the force bound are brought back to it (module docstring).
+_FAR = 1e6
+
+
 def _tolerance(wrench):
     return _RESIDUAL_TOLERANCE + _RESIDUAL_RELATIVE * float(np.max(np.abs(wrench)))
+
+
+def _adjugate(gram):
+    """(det, (co_a, co_b, co_c, co_e, co_f, co_i)) of a symmetric 3x3 matrix given as nested
+    lists (cofactors of the upper triangle a b c / e f / i), or None where the scale-free rank
+    test det / (a e i) > _RANK_TOLERANCE fails, and where it cannot be decided: non-finite
+    entries, or a threshold _RANK_TOLERANCE a e i that underflows below the smallest normal
+    float (a rounding-level det would then pass it)."""
+    (a, b, c), (_, e, f), (_, _, i) = gram
+    co_a, co_b, co_c = e * i - f * f, c * f - b * i, b * f - c * e
+    det = a * co_a + b * co_b + c * co_c
+    threshold = _RANK_TOLERANCE * a * e * i
+    if not det > threshold >= sys.float_info.min:
+        return None
+    return det, (co_a, co_b, co_c, a * i - c * c, b * c - a * f, a * e - b * b)
+
+
+def _exponent(J):
+    """e with max |J_ij| in [2^(e - 1), 2^e) (0 for J = 0)."""
+    return math.frexp(float(np.max(np.abs(J))))[1]
+
+
+def _osqp_scale(J):
+    """The power of two that brings max |J_ij| into [0.5, 1), for the OSQP data: J^T tau = W
+    is unchanged by a common scale of J and W (a power of two adds no rounding), and OSQP's
+    fixed absolute tolerances and data checks then see the same magnitudes whatever the
+    units of J (an unscaled J of 1e-15 runs into the iteration limit, one of 1e30 is
+    rejected)."""
+    return math.ldexp(1.0, -_exponent(J))
+
+
+def _real_array(value):
+    """``value`` as a float array; TypeError for complex values (numpy would silently drop the
+    imaginary part) and whatever numpy raises for non-numeric ones."""
+    array = np.asarray(value)
+    if np.iscomplexobj(array):
+        raise TypeError('complex values')
+    return np.asarray(array, dtype=float)
 
 
 _OSQP_SETTINGS = dict(eps_abs=1e-9, eps_rel=1e-9, polishing=True, polish_refine_iter=5,
@@ -236,6 +288,17 @@ class TorqueDistributor:
         self._static_lo = np.where(act, np.maximum(self.torque_min, self._pre_lo), 0.0)
         self._static_hi = np.where(act, np.minimum(self.torque_max, self._pre_hi), 0.0)
         self._n_active = int(np.count_nonzero(act))
+        self._torque_reach = np.where(act, np.maximum(-self.torque_min, self.torque_max), 0.0)
+
+    def _force_bound(self, J, wrench):
+        """(bound, target): bound = sum_i max_j |J_ij| max(|torque_min_i|, |torque_max_i|) over
+        the working actuators, N, so that |J^T tau|_inf <= bound inside the torque limits;
+        target = ``wrench``, brought back along its direction to _FAR * bound when beyond."""
+        bound = float(np.max(np.abs(J), axis=1) @ self._torque_reach)
+        peak = float(np.max(np.abs(wrench)))
+        if peak <= _FAR * bound:
+            return bound, wrench
+        return bound, (wrench / peak) * (_FAR * bound)      # in this order: no underflow
 
     def reset(self):
         """Forget tau_prev (rate limit) and the OSQP warm start."""
@@ -275,7 +338,7 @@ class TorqueDistributor:
     def _validate(self, p, W, jacobian):
         """(J, W, None) or (None, None, reason) for malformed or non-finite input."""
         try:
-            wrench = np.asarray(W, dtype=float)
+            wrench = _real_array(W)
         except (TypeError, ValueError) as exc:
             return None, None, f'W: not a numeric (3,) array ({exc})'
         if wrench.shape != (3,):
@@ -284,7 +347,7 @@ class TorqueDistributor:
             return None, None, f'W: non-finite wrench {wrench.tolist()} N'
         if jacobian is None:
             try:
-                point = np.asarray(p, dtype=float)
+                point = _real_array(p)
                 if point.shape != (3,) or not np.isfinite(point).all():
                     return None, None, f'p: expected 3 finite coordinates (m), got {p!r}'
                 J = self.robot.jacobian(point)
@@ -294,7 +357,7 @@ class TorqueDistributor:
                 return None, None, f'p: {exc}'
         else:
             try:
-                J = np.asarray(jacobian, dtype=float)
+                J = _real_array(jacobian)
             except (TypeError, ValueError) as exc:
                 return None, None, f'jacobian: not numeric ({exc})'
             if J.shape != (self.n, 3):
@@ -326,22 +389,41 @@ class TorqueDistributor:
         return lb, ub, (clash if clash.size else None)
 
     def _closed_form(self, J, wrench, d):
-        """Weighted minimum-norm tau = D J (J^T D J)^-1 W, or None if J^T D J is singular.
+        """Weighted minimum-norm tau = D J (J^T D J)^-1 W, or None if the working arms (d > 0)
+        do not span 3-D.
 
         The symmetric 3x3 system is solved by its adjugate in Python floats: cheaper than a
-        LAPACK call for one 3x3 and exact to rounding."""
+        LAPACK call for one 3x3 and exact to rounding.  Its scale-free rank test also fails
+        where the working arms do span 3-D but J^T D J is out of the adjugate's reach: a J of
+        unusual magnitude (the products overflow or underflow) or weights spread over many
+        decades (one heavy arm dominates every diagonal entry).  Then, if the working rows of
+        J pass the same test unweighted, tau = D^1/2 y with y the minimum-norm solution of
+        (D^1/2 J)^T y = W by LAPACK least squares (SVD), with J and W scaled by the power of
+        two that brings max |J_ij| into [0.5, 1): tau is unchanged by a common scale of J and
+        W, and a power of two adds no rounding.  NaN torques where the solution overflows (a
+        W far beyond anything J can balance).
+        """
         jd = J * d[:, None]
-        (a, b, c), (_, e, f), (_, _, i) = (J.T @ jd).tolist()
-        co_a, co_b, co_c = e * i - f * f, c * f - b * i, b * f - c * e
-        det = a * co_a + b * co_b + c * co_c
-        if not det > _RANK_TOLERANCE * a * e * i:
+        adjugate = _adjugate((J.T @ jd).tolist())
+        if adjugate is not None:
+            det, (co_a, co_b, co_c, co_e, co_f, co_i) = adjugate
+            w0, w1, w2 = wrench.tolist()
+            x = ((co_a * w0 + co_b * w1 + co_c * w2) / det,
+                 (co_b * w0 + co_e * w1 + co_f * w2) / det,
+                 (co_c * w0 + co_f * w1 + co_i * w2) / det)
+            if not (math.isfinite(x[0]) and math.isfinite(x[1]) and math.isfinite(x[2])):
+                return np.full(self.n, np.nan)      # overflow: W far beyond what J balances
+            return jd @ x
+        exponent = _exponent(J)
+        with np.errstate(over='ignore'):
+            J, wrench = np.ldexp(J, -exponent), np.ldexp(wrench, -exponent)
+        working = J[d > 0.0]
+        if working.shape[0] < 3 or _adjugate((working.T @ working).tolist()) is None:
             return None
-        co_e, co_f, co_i = a * i - c * c, b * c - a * f, a * e - b * b
-        w0, w1, w2 = wrench.tolist()
-        x = ((co_a * w0 + co_b * w1 + co_c * w2) / det,
-             (co_b * w0 + co_e * w1 + co_f * w2) / det,
-             (co_c * w0 + co_f * w1 + co_i * w2) / det)
-        return jd @ x
+        if not np.all(np.isfinite(wrench)):
+            return np.full(self.n, np.nan)
+        root = np.sqrt(d)
+        return root * np.linalg.lstsq((J * root[:, None]).T, wrench, rcond=None)[0]
 
     def _rank_message(self):
         if self._n_active < 3:
@@ -366,12 +448,24 @@ class TorqueDistributor:
                 tau = refined
         return tau, bool(np.max(np.abs(wrench - J.T @ tau)) <= tol)
 
-    def _solve_pinv(self, J, wrench):
+    def _min_norm(self, J, wrench):
+        """(tau, spans): the minimum-norm torques over the working arms from the closed form,
+        spans True; where they do not span 3-D, the least-squares minimum-norm solution and
+        False."""
         tau = self._closed_form(J, wrench, self._d_pinv)
+        if tau is not None:
+            return tau, True
+        return np.linalg.pinv((J * self._d_pinv[:, None]).T, rcond=1e-10) @ wrench, False
+
+    def _solve_pinv(self, J, wrench):
+        tau, spans = self._min_norm(J, wrench)
+        if not math.isfinite(float(np.sum(tau))):
+            # The torques overflowed: W is far beyond the box, and the saturated result
+            # depends only on its direction (module docstring).
+            _, wrench = self._force_bound(J, wrench)
+            tau, spans = self._min_norm(J, wrench)
         status, messages = DistributionStatus.OK, []
-        if tau is None:
-            # Least-squares minimum-norm solution over the working arms.
-            tau = np.linalg.pinv((J * self._d_pinv[:, None]).T, rcond=1e-10) @ wrench
+        if not spans:
             status, messages = DistributionStatus.INFEASIBLE, [self._rank_message()]
         else:
             tau, accurate = self._accurate(J, wrench, tau, self._d_pinv)
@@ -382,7 +476,7 @@ class TorqueDistributor:
         tau = np.where(self._active, tau, 0.0)
         # Scaling-factor method: shrink the whole vector until the first motor saturates
         # (keeps the direction of the force; the limits contain 0).
-        with np.errstate(divide='ignore', invalid='ignore'):
+        with np.errstate(divide='ignore', invalid='ignore', over='ignore'):
             ratio = np.where(tau > 0.0, self.torque_max / tau,
                              np.where(tau < 0.0, self.torque_min / tau, np.inf))
         scale = float(np.min(ratio))
@@ -419,13 +513,15 @@ class TorqueDistributor:
             messages.append(self._rank_message())
         solver = 'osqp'
         tau = None
-        if rank_ok:
+        bound, target = self._force_bound(J, wrench)
+        # Beyond the bound W cannot be realised: straight to the best effort.
+        if rank_ok and float(np.max(np.abs(wrench))) <= bound:
             tau, osqp_status = self._osqp_main(J, wrench, lb, ub)
             if tau is None and osqp_status not in _INFEASIBLE:
                 messages.append(f'OSQP returned {osqp_status.name}')
         if tau is None:
             solver = 'best_effort'
-            tau, problem = self._best_effort(J, wrench, lb, ub)
+            tau, problem = self._best_effort(J, target, lb, ub)
             if problem:
                 messages.append(problem)
                 solver = 'fallback'
@@ -434,10 +530,12 @@ class TorqueDistributor:
             status = DistributionStatus.INFEASIBLE
         elif residual > _tolerance(wrench):
             status = DistributionStatus.SATURATED
-            messages.insert(0, f'W = {np.round(wrench, 6).tolist()} N is beyond the torque '
-                               f'box: least-squares best effort, residual {residual:.6g} N')
+            shown = ', '.join(f'{w:.6g}' for w in wrench.tolist())
+            messages.insert(0, f'W = [{shown}] N is beyond the torque box: least-squares '
+                               f'best effort, residual {residual:.6g} N')
         else:
-            status = DistributionStatus.OK
+            # W is realised; ``solver`` still tells which route got there.
+            status, messages = DistributionStatus.OK, []
         return tau, status, '; '.join(messages), solver
 
     def _refine(self, J, wrench, tau, lb, ub):
@@ -457,9 +555,10 @@ class TorqueDistributor:
 
     def _osqp_main(self, J, wrench, lb, ub):
         """Solve the QP with OSQP; (tau, status), tau None unless solved to the tolerance."""
-        self._ax[:, :3] = J
-        self._lower[:3] = wrench
-        self._upper[:3] = wrench
+        scale = _osqp_scale(J)
+        self._ax[:, :3] = J * scale
+        self._lower[:3] = wrench * scale
+        self._upper[:3] = wrench * scale
         self._lower[3:] = lb
         self._upper[3:] = ub
         self._qp.update(Ax=self._ax.ravel(), l=self._lower, u=self._upper)
@@ -477,10 +576,11 @@ class TorqueDistributor:
     def _best_effort(self, J, wrench, lb, ub):
         """Lexicographic best effort inside [lb, ub]; (tau, problem or '')."""
         n = self.n
-        self._ax_lsq[:4 * n].reshape(n, 4)[:, :3] = J
+        scale = _osqp_scale(J)
+        self._ax_lsq[:4 * n].reshape(n, 4)[:, :3] = J * scale
         self._ax_lsq[:4 * n].reshape(n, 4)[:, 3] = 1.0
-        lower = np.concatenate([wrench, lb])
-        upper = np.concatenate([wrench, ub])
+        lower = np.concatenate([wrench * scale, lb])
+        upper = np.concatenate([wrench * scale, ub])
         self._lsq.update(Ax=self._ax_lsq, l=lower, u=upper)
         result = self._lsq.solve(raise_error=False)
         status = osqp.SolverStatus(result.info.status_val)

@@ -419,8 +419,14 @@ class Robot:
 
         A closed-form trilateration on the three best-spread arms, then Gauss-Newton on all n
         arms minimising sum_i (|p + d_i - B_i(q_i)| - l2_i)^2, so for n > 3 the result is the
-        consistent least-squares solution.  The lower intersection (platform below the
-        elbows) is taken.  (n,) -> (3,), (k, n) -> (k, 3).  With ``full_output`` returns a
+        consistent least-squares solution.  The three spheres meet in two points, mirror images
+        across the plane of their centres, and Gauss-Newton starts from the lower one (platform
+        below the elbows).  Where that leaves a residual above 1e-9 m, it is repeated from the
+        upper one, which is the result if it closes every loop to 1e-9 m: consistent angles
+        of a platform above the tilted plane of the centres (only n > 3 arms can tell; for
+        n = 3 both fit exactly and the lower one is the result).  Inconsistent angles keep
+        the least-squares solution from the lower start.
+        (n,) -> (3,), (k, n) -> (k, 3).  With ``full_output`` returns a
         :class:`ForwardKinematicsResult` holding the per-arm residual (m).
         """
         q = np.asarray(q, dtype=float)
@@ -431,20 +437,20 @@ class Robot:
         centres = self.elbow_positions(qk) - self._cache['attachment']   # (k, n, 3)
         radii = self.forearm_length
         i, j, m = self._cache['triple']
-        p = _trilaterate(centres[:, i], centres[:, j], centres[:, m], radii[i], radii[j],
-                         radii[m])
-        for _ in range(iterations):
-            diff = p[:, None, :] - centres
-            dist = np.linalg.norm(diff, axis=2)
-            residual = dist - radii
-            unit = diff / dist[..., None]
-            normal = np.einsum('kni,knj->kij', unit, unit)
-            rhs = np.einsum('kni,kn->ki', unit, residual)
-            step = np.linalg.solve(normal, rhs[..., None])[..., 0]
-            p = p - step
-            if not np.max(np.abs(step)) > 1e-15:     # converged (quadratically) or NaN
-                break
+        triple = (centres[:, i], centres[:, j], centres[:, m], radii[i], radii[j], radii[m])
+        p = _gauss_newton(_trilaterate(*triple), centres, radii, iterations)
         residual = np.linalg.norm(p[:, None, :] - centres, axis=2) - radii
+        retry = np.flatnonzero(~(np.max(np.abs(residual), axis=1) <= _FK_RESIDUAL))
+        if retry.size:
+            upper = _trilaterate(*(c[retry] for c in triple[:3]), *triple[3:], below=False)
+            try:
+                other = _gauss_newton(upper, centres[retry], radii, iterations)
+            except np.linalg.LinAlgError:     # a degenerate step: the lower start stands
+                other = np.full_like(upper, np.nan)
+            other_residual = np.linalg.norm(other[:, None, :] - centres[retry], axis=2) - radii
+            better = np.max(np.abs(other_residual), axis=1) <= _FK_RESIDUAL
+            p[retry[better]] = other[better]
+            residual[retry[better]] = other_residual[better]
         if single:
             p, residual = p[0], residual[0]
         if not full_output:
@@ -752,6 +758,9 @@ def _as_points(points):
 
 
 _AT_REST = (0.0, 0.0, 0.0)
+# Forward kinematics: the per-arm residual (m) under which joint angles count as consistent
+# (they give ~1e-15; measured ones, with noise, far more).
+_FK_RESIDUAL = 1e-9
 
 
 def _single_point(points):
@@ -806,8 +815,26 @@ def _best_triple(x, y):
     return best
 
 
-def _trilaterate(c1, c2, c3, r1, r2, r3):
-    """Lower intersection of three spheres (centres (k, 3), radii scalars), (k, 3).
+def _gauss_newton(p, centres, radii, iterations):
+    """Gauss-Newton on sum_i (|p - c_i| - r_i)^2 from p (k, 3): centres (k, n, 3), radii (n,),
+    at most ``iterations`` steps; returns p (k, 3)."""
+    for _ in range(iterations):
+        diff = p[:, None, :] - centres
+        dist = np.linalg.norm(diff, axis=2)
+        residual = dist - radii
+        unit = diff / dist[..., None]
+        normal = np.einsum('kni,knj->kij', unit, unit)
+        rhs = np.einsum('kni,kn->ki', unit, residual)
+        step = np.linalg.solve(normal, rhs[..., None])[..., 0]
+        p = p - step
+        if not np.max(np.abs(step)) > 1e-15:     # converged (quadratically) or NaN
+            break
+    return p
+
+
+def _trilaterate(c1, c2, c3, r1, r2, r3, below=True):
+    """Lower (``below``) or upper intersection of three spheres (centres (k, 3), radii
+    scalars), (k, 3).
 
     Where the spheres do not meet (inconsistent data) the point closest to the two-sphere
     circle is returned, which Gauss-Newton then refines.
@@ -825,6 +852,6 @@ def _trilaterate(c1, c2, c3, r1, r2, r3):
     y = (r1**2 - r3**2 + i**2 + j**2) / (2.0 * j) - i * x / j
     z = np.sqrt(np.maximum(r1**2 - x**2 - y**2, 0.0))
     base = c1 + x[:, None] * ex + y[:, None] * ey
-    # Take the intersection below the plane of the centres.
-    sign = np.where(ez[:, 2] > 0.0, -1.0, 1.0)
+    # The intersection below (or above) the plane of the centres.
+    sign = np.where(ez[:, 2] > 0.0, -1.0, 1.0) * (1.0 if below else -1.0)
     return base + (sign * z)[:, None] * ez
