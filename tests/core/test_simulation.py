@@ -13,7 +13,7 @@ from conftest import ROBOTS
 from redelta_core import UnreachableError, load_robot
 from redelta_core.control import (ActuatorFailureDetector, StateEstimator,
                                   TaskSpaceController, estimate_state)
-from redelta_core.simulation import Friction, PlantSimulator, safe_stop_torque
+from redelta_core.simulation import Friction, PlantSimulator, SafeStop, safe_stop_torque
 
 P0 = np.array([0.03, -0.02, -0.775])
 V0 = np.array([0.4, -0.3, 0.2])
@@ -136,6 +136,62 @@ def test_safe_stop_brings_the_platform_to_rest(robot):
     assert np.linalg.norm(sim.velocity) < 1e-6
 
 
+def test_safe_stop_engages_within_the_timeout_plus_one_tick(robot):
+    """Synthetic steady clock: commands every 1 ms until t = 0.1 s, timeout 20 ms."""
+    dt, timeout = 1e-3, 0.02
+    stop = SafeStop(robot, timeout)
+    command = np.array([1.0, 2.0, 3.0, 4.0])
+    events = []
+    for k in range(200):
+        now = k * dt
+        if now <= 0.1:
+            stop.accept(command, now)
+        tau, event = stop.select(now + 0.3 * dt, P0, np.zeros(3))
+        if event:
+            events.append((k, event))
+        if now <= 0.1:
+            np.testing.assert_array_equal(tau, command)
+    # engaged exactly once, at the first tick whose newest command (t = 0.1 s) is older than
+    # the timeout
+    first_stale = int(np.ceil((0.1 + timeout - 0.3 * dt) / dt + 1e-9))
+    assert events == [(first_stale, 'engaged')]
+    assert timeout < stop.last_age <= timeout + dt and stop.last_ticks == 1
+    assert stop.engaged and stop.count == 1
+
+
+def test_safe_stop_holds_a_model_error_with_its_spring(robot):
+    """The plant carries 0.5 kg that the stop's model does not know: with damping alone the
+    platform sinks at F / (M d) for ever; with the position hold it settles where the spring
+    balances the weight, x = M^-1 dG / k (independent closed form), and stays there."""
+    heavy = robot.with_payload(0.5)
+    dt = 1e-3
+    moving = np.array([0.3, -0.2, 0.1])
+    finals = {}
+    for stiffness in (0.0, 400.0):
+        sim = PlantSimulator(heavy, dt, P0, moving)
+        stop = SafeStop(robot, 0.02, damping=40.0, stiffness=stiffness)
+        path = []
+        for k in range(3000):
+            tau, _ = stop.select(k * dt, sim.position, sim.velocity)
+            sim.step(tau)
+            path.append(sim.position.copy())
+        path = np.array(path)
+        finals[stiffness] = (path, stop.hold_position)
+    sinking, _ = finals[0.0]
+    p_late = sinking[-1]
+    creep = np.linalg.solve(robot.mass_matrix(p_late),
+                            robot.gravity_wrench(p_late) - heavy.gravity_wrench(p_late)) / 40.0
+    np.testing.assert_allclose((sinking[-1] - sinking[-101]) / (100 * dt), creep, rtol=0.05,
+                               atol=1e-4)
+    assert creep[2] < -0.02                                     # 2 cm/s down, for ever
+    held, hold = finals[400.0]
+    drift = np.max(np.linalg.norm(held[-1000:] - held[-1], axis=1))
+    assert drift < 1e-5
+    weight_error = heavy.gravity_wrench(hold) - robot.gravity_wrench(hold)
+    offset = np.linalg.solve(robot.mass_matrix(hold), -weight_error) / 400.0
+    np.testing.assert_allclose(held[-1] - hold, offset, rtol=0.05, atol=2e-5)
+
+
 def test_state_estimation_round_trip(robot):
     rng = np.random.default_rng(3)
     est = StateEstimator(robot)
@@ -154,6 +210,24 @@ def test_state_estimation_round_trip(robot):
     far = np.array([-0.1, 0.15, -0.9])
     np.testing.assert_allclose(est.forward_kinematics(robot.inverse_kinematics(far)), far,
                                atol=1e-12)
+
+
+def test_state_estimate_reports_the_loop_closure_residual(robot):
+    """Consistent angles close every loop (residual at rounding level); angles that no pose
+    has (one arm off by delta) leave the residual the batch FK computes independently, on
+    the warm-started path as on the full one."""
+    est = StateEstimator(robot)
+    q = robot.inverse_kinematics(P0)
+    est.estimate(q, np.zeros(robot.n))
+    assert est.estimate(q, np.zeros(robot.n)).residual < 1e-12
+    for delta in (1e-4, 1e-2, 0.1):
+        bad = q + np.array([delta] + [0.0] * (robot.n - 1))
+        expected = float(robot.forward_kinematics(bad, full_output=True).rms_residual)
+        warm = est.estimate(bad, np.zeros(robot.n))
+        assert warm.residual == pytest.approx(expected, rel=1e-6, abs=1e-15)
+        cold = StateEstimator(robot).estimate(bad, np.zeros(robot.n))
+        assert cold.residual == pytest.approx(expected, rel=1e-12)
+        assert expected > 0.05 * robot.upper_arm_length[0] * delta
 
 
 def test_closed_loop_error_follows_the_linear_dynamics(weightless):

@@ -22,19 +22,22 @@ from .linalg3 import normal_equations3, solve3, solve_spd3
 
 @dataclass
 class PlatformState:
-    """Estimated platform position (3,) m, velocity (3,) m/s, Jacobian (n, 3) at it."""
+    """Estimated platform position (3,) m, velocity (3,) m/s, Jacobian (n, 3) at it, and the
+    RMS loop-closure residual of the joint angles at that position, m (sqrt(mean_i (|C_i -
+    B_i| - l2_i)^2): 0 for consistent angles; sensor noise of s rad gives about l1 s)."""
 
     position: np.ndarray
     velocity: np.ndarray
     jacobian: np.ndarray
+    residual: float = 0.0
 
 
 def estimate_state(robot, q, qdot):
     """Platform state from measured joint angles q (n,) rad and rates qdot (n,) rad/s."""
-    p = robot.forward_kinematics(q)
-    jac = robot.jacobian(p)
+    fk = robot.forward_kinematics(q, full_output=True)
+    jac = robot.jacobian(fk.position)
     v = np.linalg.solve(jac.T @ jac, jac.T @ qdot)
-    return PlatformState(p, v, jac)
+    return PlatformState(fk.position, v, jac, float(fk.rms_residual))
 
 
 class StateEstimator:
@@ -60,25 +63,28 @@ class StateEstimator:
                                self.attachment[:, 0].tolist(), self.attachment[:, 1].tolist(),
                                robot.forearm_length.tolist()))
         self.position = None
+        self.residual = None     # RMS loop-closure residual of the last estimate, m
 
     def forward_kinematics(self, q):
-        """Platform position (3,) m for joint angles q (n,) rad."""
+        """Platform position (3,) m for joint angles q (n,) rad; ``residual`` then holds its
+        RMS loop-closure residual (m)."""
         angles = np.asarray(q, dtype=float)
         # Other shapes go to the full FK, which raises for them as before.
         if self.position is not None and angles.shape == (self.robot.n,):
-            p = self._gauss_newton(angles.tolist())
-            if p is not None:
-                self.position = p
-                return p
-        p = self.robot.forward_kinematics(q)
-        self.position = p
-        return p
+            found = self._gauss_newton(angles.tolist())
+            if found is not None:
+                self.position, self.residual = found
+                return self.position
+        fk = self.robot.forward_kinematics(q, full_output=True)
+        self.position, self.residual = fk.position, float(fk.rms_residual)
+        return self.position
 
     def _gauss_newton(self, q):
         """Warm-started Gauss-Newton in floats: minimise sum_i (|p - c_i| - l2_i)^2 with the
         sphere centres c_i = B_i(q_i) - d_i (m), steps dp = (U^T U)^-1 U^T r, U rows the unit
         vectors (p - c_i) / |p - c_i| and r_i = |p - c_i| - l2_i.  Returns p (3,) once |dp| <
-        ``tolerance``, or None (not converged, or a degenerate step) for the full FK."""
+        ``tolerance`` with the RMS residual of the last iteration, as (p, rms), or None (not
+        converged, or a degenerate step) for the full FK."""
         centres = []
         for (cos_a, sin_a, base_radius, l1, offset_x, offset_y, l2), angle in zip(self._arms, q):
             reach = base_radius + l1 * cos(angle)
@@ -99,7 +105,8 @@ class StateEstimator:
                 return None
             x, y, z = x - step[0], y - step[1], z - step[2]
             if step[0] * step[0] + step[1] * step[1] + step[2] * step[2] < self.tolerance ** 2:
-                return np.array([x, y, z])
+                rms = sqrt(sum(r * r for r in residuals) / len(residuals))
+                return np.array([x, y, z]), rms
         return None
 
     def estimate(self, q, qdot):
@@ -108,7 +115,7 @@ class StateEstimator:
         jac = self.robot.jacobian(p)
         # v from the normal equations (J^T J) v = J^T qdot, written out.
         v = solve3(*normal_equations3(jac.tolist(), np.asarray(qdot, dtype=float).tolist()))
-        return PlatformState(p, v, jac)
+        return PlatformState(p, v, jac, self.residual)
 
 
 class TaskSpaceController:

@@ -175,15 +175,89 @@ class PlantSimulator:
         return 0.5 * self.velocity @ self.robot.mass_matrix(self.position) @ self.velocity
 
 
-def safe_stop_torque(robot, position, velocity, damping=40.0, failed=None):
-    """Torques (n,) that hold the platform: gravity compensation plus task-space damping,
-    W = G(p) - M(p) damping v, distributed by the minimum-norm solution of J^T tau = W over the
-    working actuators and clipped to the limits.  damping 1/s."""
+def safe_stop_torque(robot, position, velocity, damping=40.0, failed=None, hold_position=None,
+                     stiffness=0.0):
+    """Torques (n,) N m that stop and hold the platform: gravity compensation, task-space
+    damping and, once a hold position is given, a spring to it,
+
+        W = G(p) + M(p) (stiffness (p_hold - p) - damping v)      N, base frame,
+
+    distributed by the minimum-norm solution of J^T tau = W over the working actuators and
+    clipped to the limits.  position (3,) m, velocity (3,) m/s, damping 1/s, stiffness 1/s^2
+    (critically damped for stiffness = damping^2 / 4), hold_position (3,) m or None (no spring:
+    braking only), failed (n,) bool."""
     p = np.asarray(position, dtype=float)
-    wrench = robot.gravity_wrench(p) - damping * (robot.mass_matrix(p) @ velocity)
+    acceleration = -damping * np.asarray(velocity, dtype=float)
+    if hold_position is not None and stiffness:
+        acceleration = acceleration + stiffness * (np.asarray(hold_position, dtype=float) - p)
+    wrench = robot.gravity_wrench(p) + robot.mass_matrix(p) @ acceleration
     jac_t = robot.jacobian(p).T.copy()
     failed = np.zeros(robot.n, dtype=bool) if failed is None else np.asarray(failed, bool)
     jac_t[:, failed] = 0.0
     tau = np.linalg.pinv(jac_t) @ wrench
     tau[failed] = 0.0      # exactly: pinv leaves round-off in the zeroed columns
     return np.clip(tau, robot.torque_min, robot.torque_max)
+
+
+class SafeStop:
+    """The plant's command watchdog (real time): what a drive does when its commands stop.
+
+    :meth:`accept` a command at steady time ``now`` (s); :meth:`select` at every tick returns
+    the torque to apply: the newest command while it is at most ``timeout`` s old, else the
+    safe stop (:func:`safe_stop_torque`), which brakes with ``damping`` (1/s) until the speed
+    is below ``hold_speed`` (m/s) or 5 / damping s (at most 0.25 s) have passed (the braking
+    has then taken off all but e^-5 of the speed; a model error may keep the platform creeping
+    faster than hold_speed), then also holds that position with ``stiffness`` (1/s^2).
+    The stop engages at the first tick after the newest command became older than
+    ``timeout`` (so within timeout plus one tick of it) and ends with the next fresh command.
+    """
+
+    def __init__(self, robot, timeout, damping=40.0, stiffness=400.0, hold_speed=0.005):
+        self.robot = robot
+        self.timeout = float(timeout)
+        self.damping = float(damping)
+        self.stiffness = float(stiffness)
+        self.hold_speed = float(hold_speed)
+        self.command = None            # newest accepted command (n,) N m
+        self.received = None           # steady time it was accepted, s
+        self.engaged = False
+        self.engaged_at = None         # steady time the stop engaged, s
+        self.count = 0                 # how often the stop engaged
+        self.hold_position = None
+        self.last_age = None           # age (s) of the newest command when the stop engaged
+        self.ticks_since_fresh = 0     # ticks since the last one that applied a fresh command
+        self.last_ticks = None         # that count when the stop engaged
+
+    def accept(self, tau, now):
+        """A valid command ``tau`` (n,) N m arrived at steady time ``now`` s."""
+        self.command = tau
+        self.received = now
+
+    def fresh(self, now):
+        return self.received is not None and now - self.received <= self.timeout
+
+    def select(self, now, position, velocity, failed=None):
+        """(torque (n,) N m to apply at steady time ``now``, event): event is 'engaged' or
+        'released' on the tick where the state changes, else None."""
+        self.ticks_since_fresh += 1
+        if self.fresh(now):
+            event = 'released' if self.engaged else None
+            self.engaged = False
+            self.hold_position = None
+            self.ticks_since_fresh = 0
+            return self.command, event
+        event = None
+        if not self.engaged:
+            self.engaged = True
+            self.engaged_at = now
+            self.count += 1
+            self.last_age = None if self.received is None else now - self.received
+            self.last_ticks = self.ticks_since_fresh
+            event = 'engaged'
+        braked = now - self.engaged_at >= 5.0 / max(self.damping, 20.0)
+        if self.hold_position is None and (braked or
+                                           np.linalg.norm(velocity) < self.hold_speed):
+            self.hold_position = np.array(position, dtype=float)
+        tau = safe_stop_torque(self.robot, position, velocity, self.damping, failed,
+                               self.hold_position, self.stiffness)
+        return tau, event

@@ -45,13 +45,17 @@ class MotionLimits:
 @dataclass
 class Segment:
     """One piece of a plan on [start, start + duration] s; ``trajectory`` None means a dwell
-    at ``position``."""
+    at ``position``.  Segments of a task know where in it they are: ``cycle`` and
+    ``waypoint`` (the move to that waypoint, or the dwell at it when ``dwell``)."""
 
     start: float
     duration: float
     position: np.ndarray
     trajectory: Trajectory = None
     label: str = ''
+    cycle: int = None
+    waypoint: int = None
+    dwell: bool = False
 
     @property
     def end(self):
@@ -195,32 +199,44 @@ class MotionPlan:
                                   f'{target.tolist()}')
         return traj
 
-    def append_move(self, target, label='move'):
+    def append_move(self, target, label='move', cycle=None, waypoint=None):
         """Append a rest-to-rest move to ``target`` (3,) m; returns its Segment."""
         target = self.check_target(target)
         start = self.final_position
         zero = np.zeros(3)
-        seg = Segment(self.duration, 0.0, target, None, label)
+        seg = Segment(self.duration, 0.0, target, None, label, cycle, waypoint)
         if not np.allclose(start, target, rtol=0.0, atol=1e-12):
             traj = self._plan(start, zero, zero, target)
             seg.duration, seg.trajectory = float(traj.duration), traj
         self.segments.append(seg)
         return seg
 
-    def append_dwell(self, duration, label='dwell'):
+    def append_dwell(self, duration, label='dwell', cycle=None, waypoint=None):
         if duration > 0.0:
             self.segments.append(Segment(self.duration, float(duration),
-                                         self.final_position.copy(), None, label))
+                                         self.final_position.copy(), None, label, cycle,
+                                         waypoint, True))
 
-    def append_task(self, task):
-        """Append every cycle of ``task``: a move to each waypoint then its dwell."""
+    def append_task(self, task, cycle=0, waypoint=0):
+        """Append ``task`` from waypoint ``waypoint`` of cycle ``cycle`` (0-based) to its end:
+        a move to each waypoint, then its dwell."""
         for target in task.waypoints:
             self.check_target(target)
-        for cycle in range(task.cycles):
-            for i, (target, wait) in enumerate(zip(task.waypoints, task.dwell)):
-                self.append_move(target, f'cycle {cycle} waypoint {i}')
-                self.append_dwell(wait, f'cycle {cycle} dwell {i}')
+        for c in range(cycle, task.cycles):
+            for i in range(waypoint if c == cycle else 0, len(task.waypoints)):
+                self.append_move(task.waypoints[i], f'cycle {c} waypoint {i}', c, i)
+                self.append_dwell(task.dwell[i], f'cycle {c} dwell {i}', c, i)
             self.cycle_ends.append(self.duration)
+
+    def task_position(self, t):
+        """(cycle, waypoint) of the task still ahead at plan time ``t`` s: the move in
+        progress, or the waypoint after the dwell in progress; None outside a task (a goal,
+        a hold, after the end).  ``waypoint`` may equal the number of waypoints: the cycle
+        is done."""
+        for seg in self.segments:
+            if seg.start <= t < seg.end and seg.cycle is not None:
+                return (seg.cycle, seg.waypoint + 1) if seg.dwell else (seg.cycle, seg.waypoint)
+        return None
 
     def sample(self, t):
         """(p, v, a) (3,) each at plan time ``t`` s (clamped to [0, duration])."""
@@ -248,7 +264,11 @@ class MotionPlan:
     def retarget(self, t, goal):
         """Replace the plan after time ``t`` by a single move from the state at ``t`` to
         ``goal`` (3,) m, ending at rest.  The goal is checked first: on TrajectoryError the
-        plan is unchanged.  Returns the new Segment."""
+        plan is unchanged.  Returns the new Segment.
+
+        Only the segment in progress at ``t`` is kept of the past; what came before becomes
+        one dwell at that segment's start (sampling the past then gives that position), so a
+        stream of goals does not grow the plan."""
         goal = self.check_target(goal)
         p, v, a = self.sample(t)
         traj = self._plan(p, v, a, goal)
@@ -258,6 +278,10 @@ class MotionPlan:
             last = keep[-1]
             if last.trajectory is not None and t < last.start + float(last.trajectory.duration):
                 last.position = p
+            if len(keep) > 1:
+                first = last.position if last.trajectory is None else \
+                    np.array(last.trajectory.at_time(0.0)[0])
+                keep = [Segment(0.0, last.start, first, None, 'past'), last]
         elif t > 0.0:
             keep = [Segment(0.0, t, self.start.copy(), None, 'hold')]
         self.segments = keep
