@@ -13,6 +13,16 @@ from redelta_bringup import chain
 REPO = Path(__file__).resolve().parents[1]
 INSTALL = REPO / 'ros2_ws' / 'install'
 
+# The real-time chain of the integration tests runs at 200 Hz, where a shared 2-core machine
+# keeps up: gains for that rate (50 rad/s, critically damped, stable with a command one
+# period late; the defaults are for 1 kHz), a command timeout of 10 periods, and a following
+# error limit above the 10 mm a command one period late costs at 2 m/s (a loaded machine
+# answers late at times; a stopped platform leaves a moving reference far faster).
+REAL_TIME_RATE = 200.0
+REAL_TIME_OVERRIDES = {'plant': {'command_timeout': 0.05},
+                       'distributor': {'kp': 2500.0, 'kd': 100.0},
+                       'trajectory': {'following_error_limit': 0.03}}
+
 
 def executable(package, name):
     """Path of an installed executable where ``ros2 run`` looks for it."""

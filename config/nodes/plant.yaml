@@ -14,8 +14,11 @@
     noise_seed: 0
     scheduled_failure_actuator: -1
     scheduled_failure_time: 0.0
-    command_timeout: 0.02
-    safe_stop_damping: 40.0
+    command_timeout: 0.02           # real time: older commands engage the safe stop (s)
+    stamp_tolerance: 0.005          # real time: commands stamped further ahead are dropped (s)
+    safe_stop_damping: 40.0         # 1/s
+    safe_stop_stiffness: 400.0      # 1/s^2: the position hold after the braking
+    max_external_force: 1000.0      # N: larger external_wrench forces are dropped
     resend_period: 0.2
     clock_period_steps: 25          # lockstep: /clock every 25 steps (40 Hz sim clock): the
                                     # sim-time nodes wake 25x less; the trajectory's lookahead

@@ -11,6 +11,13 @@
     lockstep: true            # follow /clock (needs use_sim_time: true)
     lookahead: 50             # steps published ahead of the clock (> the plant's
                               # clock_period_steps); a goal takes effect this many steps late
+    max_clock_jump: 100       # a /clock further ahead of the last one is dropped (steps)
+    start_from_measured: true # start the plan where the first joint_states puts the platform
+    following_error_limit: 0.005   # real time: hold beyond this tracking error (m; 0: never)
+    state_timeout: 0.05       # real time: hold when joint_states stop for this long (s)
+    stamp_tolerance: 0.005    # real time: joint_states stamped further ahead are dropped (s)
+    max_loop_residual: 0.001  # m: joint_states whose angles close the loops worse are dropped
+    max_goal_rate: 50.0       # goals per second taken at most (bursts of 10 pass)
     use_task_limits: true
     max_velocity: [2.0, 2.0, 2.0]
     max_acceleration: [20.0, 20.0, 20.0]

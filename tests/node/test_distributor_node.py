@@ -184,6 +184,96 @@ def test_failed_actuator_detected_and_redistributed(ros_node, chain):
     assert 'failed' in chain['proc'].output()
 
 
+def test_unusable_state_does_not_block_its_step(ros_node, chain):
+    """Lockstep: a state for the next step whose joint angles close no loop is dropped and
+    the genuine one of that step is still answered; a state for any other step than the next
+    is dropped (the plant sends step k + 1 only after the command of step k)."""
+    from geometry_msgs.msg import WrenchStamped
+    from sensor_msgs.msg import JointState
+    from redelta_nodes.conversions import fill_reference, make_reference
+    tau, w_ff = send_step(ros_node, chain, P_REF, np.zeros(3))
+    k = chain['step'][0]
+    q = ROBOT.inverse_kinematics(P_REF)
+    # the reference and feedforward of step k + 1 are in (they run ahead)
+    chain['pubs']['reference'].publish(fill_reference(make_reference(), (k + 1) * NS, P_REF,
+                                                      np.zeros(3), np.zeros(3)))
+    wrench = stamp(WrenchStamped(), k + 1)
+    wrench.wrench.force.x, wrench.wrench.force.y, wrench.wrench.force.z = map(float, w_ff)
+    chain['pubs']['wrench'].publish(wrench)
+    for step, angles, reason in ((k + 5, q, 'is not the next step'),
+                                 (k + 1, q + np.array([0.1, 0.0, 0.0, 0.0]),
+                                  'joint angles of no platform pose')):
+        msg = stamp(JointState(name=list(ROBOT.joint_names), position=angles.tolist(),
+                               velocity=[0.0] * ROBOT.n, effort=tau.tolist()), step)
+        chain['pubs']['state'].publish(msg)
+        spin_until(ros_node, lambda: chain['diags'].find('distributor', reason), 10.0,
+                   f'diagnostic {reason!r}', [chain['proc']])
+    # the genuine state of step k + 1 (send_step publishes its reference, feedforward, state)
+    p = P_REF + np.array([2e-4, 0.0, -1e-4])
+    tau, w_ff = send_step(ros_node, chain, p, np.zeros(3))
+    np.testing.assert_allclose(ROBOT.jacobian(p).T @ tau, expected_wrench(p, np.zeros(3), w_ff),
+                               atol=1e-6)
+
+
+def test_real_time_answers_every_state_at_its_own_time(ros_node, tmp_path):
+    """Real time: each state is answered at once with a command stamped with the state's own
+    stamp, computed with the reference interpolated at that time between the two around it
+    (the trajectory publishes ahead): checked against the control law in closed form."""
+    import time
+    from geometry_msgs.msg import WrenchStamped
+    from sensor_msgs.msg import JointState
+    from redelta_nodes import qos
+    from redelta_nodes.conversions import fill_reference, make_reference
+    commands = []
+    ros_node.create_subscription(JointState, '/rt/joint_command', commands.append,
+                                 qos.REALTIME)
+    pubs, proc = distributor_in(ros_node, tmp_path, 'rt', qos.stream(False),
+                                qos.control(False), ['lockstep:=false'])
+    velocity = np.array([0.01, -0.004, 0.002])       # the reference moves: p = P_REF + v t
+
+    def reference_at(t0, ns):
+        return P_REF + velocity * (ns - t0) * 1e-9
+    try:
+        for pub in pubs:
+            spin_until(ros_node, lambda: pub.get_subscription_count() > 0, 20.0,
+                       'real-time distributor subscriptions', [proc])
+        t0 = time.time_ns()
+        grid = [t0 + i * 10_000_000 for i in range(90)]         # 10 ms apart, 0.9 s ahead
+        w_ff = ROBOT.gravity_wrench(P_REF)
+        for ns in grid:
+            pubs[0].publish(fill_reference(make_reference(), ns, reference_at(t0, ns),
+                                           velocity, np.zeros(3)))
+            wrench = WrenchStamped()
+            wrench.header.stamp.sec, wrench.header.stamp.nanosec = divmod(ns, 10**9)
+            wrench.wrench.force.x, wrench.wrench.force.y, wrench.wrench.force.z = map(
+                float, w_ff)
+            pubs[1].publish(wrench)
+            time.sleep(0)
+        answered = {}
+        p = P_REF + np.array([3e-4, -1e-4, 2e-4])
+        deadline = time.monotonic() + 20.0
+        while time.time_ns() < grid[-1] - 50_000_000:
+            assert time.monotonic() < deadline
+            ns = time.time_ns() + 1_234_567   # between grid points
+            state = JointState(name=list(ROBOT.joint_names),
+                               position=ROBOT.inverse_kinematics(p).tolist(),
+                               velocity=[0.0] * ROBOT.n, effort=[0.0] * ROBOT.n)
+            state.header.stamp.sec, state.header.stamp.nanosec = divmod(ns, 10**9)
+            pubs[2].publish(state)
+            until = time.monotonic() + 0.02
+            spin_until(ros_node, lambda: time.monotonic() > until, 5.0, 'answers', [proc])
+            for cmd in commands:
+                answered[cmd.header.stamp.sec * 10**9 + cmd.header.stamp.nanosec] = cmd
+        assert len(answered) >= 10, len(answered)
+        for ns, cmd in answered.items():
+            wrench = w_ff + ROBOT.mass_matrix(p) @ (KP * (reference_at(t0, ns) - p)
+                                                    + KD * (velocity - 0.0))
+            np.testing.assert_allclose(ROBOT.jacobian(p).T @ np.array(cmd.effort), wrench,
+                                       atol=1e-6)
+    finally:
+        assert proc.stop() == 0, proc.output()
+
+
 def test_no_command_before_its_subscribers_are_there(ros_node, tmp_path):
     """wait_for_subscribers: 2 with one joint_command reader: the command is computed but not
     sent; once a second reader is there, the plant's re-send of the same state (same stamp)
@@ -191,20 +281,12 @@ def test_no_command_before_its_subscribers_are_there(ros_node, tmp_path):
     import time
     from geometry_msgs.msg import WrenchStamped
     from sensor_msgs.msg import JointState
-    from trajectory_msgs.msg import MultiDOFJointTrajectory
-    from ros_support import NodeProcess
-    from node_support import NODES
     from redelta_nodes import qos
     from redelta_nodes.conversions import fill_reference, make_reference
     first, second = [], []
     ros_node.create_subscription(JointState, '/gated/joint_command', first.append, qos.CONTROL)
-    pubs = [ros_node.create_publisher(MultiDOFJointTrajectory, '/gated/reference', qos.STREAM),
-            ros_node.create_publisher(WrenchStamped, '/gated/wrench_feedforward', qos.STREAM),
-            ros_node.create_publisher(JointState, '/gated/joint_states', qos.CONTROL)]
-    proc = NodeProcess('redelta_nodes', 'distributor', log_dir=tmp_path, label='gated',
-                       ros_args=['--params-file', str(NODES / 'distributor.yaml'),
-                                 '-p', 'wait_for_subscribers:=2', '-p', 'use_sim_time:=false',
-                                 '-r', '__ns:=/gated']).start()
+    pubs, proc = distributor_in(ros_node, tmp_path, 'gated', qos.STREAM, qos.CONTROL,
+                                ['wait_for_subscribers:=2'])
     try:
         for pub in pubs:
             spin_until(ros_node, lambda: pub.get_subscription_count() > 0, 20.0,
@@ -243,6 +325,28 @@ def test_no_command_before_its_subscribers_are_there(ros_node, tmp_path):
                                        ROBOT.gravity_wrench(P_REF), atol=1e-6)
     finally:
         assert proc.stop() == 0, proc.output()
+
+
+def distributor_in(ros_node, tmp_path, namespace, stream, control, overrides):
+    """A distributor of its own in /``namespace`` (wall clock, ``overrides`` as ``-p``) and
+    the test's publishers of its inputs: (reference, feedforward, joint_states), process."""
+    from geometry_msgs.msg import WrenchStamped
+    from sensor_msgs.msg import JointState
+    from trajectory_msgs.msg import MultiDOFJointTrajectory
+    from node_support import NODES
+    from ros_support import NodeProcess
+    pubs = [ros_node.create_publisher(MultiDOFJointTrajectory, f'/{namespace}/reference',
+                                      stream),
+            ros_node.create_publisher(WrenchStamped, f'/{namespace}/wrench_feedforward',
+                                      stream),
+            ros_node.create_publisher(JointState, f'/{namespace}/joint_states', control)]
+    args = ['--params-file', str(NODES / 'distributor.yaml'), '-p', 'use_sim_time:=false',
+            '-r', f'__ns:=/{namespace}']
+    for override in overrides:
+        args += ['-p', override]
+    proc = NodeProcess('redelta_nodes', 'distributor', log_dir=tmp_path, label=namespace,
+                       ros_args=args).start()
+    return pubs, proc
 
 
 def rclpy_spin_once(node):

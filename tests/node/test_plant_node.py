@@ -39,6 +39,14 @@ def command(tau, step, names=ROBOT.joint_names):
     return msg
 
 
+def command_now(tau):
+    """A real-time command: stamped with the current time (older stamps are dropped)."""
+    import time
+    msg = command(tau, 0)
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(time.time_ns(), 1_000_000_000)
+    return msg
+
+
 def step_of(msg):
     return (msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec) // NS
 
@@ -157,7 +165,7 @@ def test_real_time_safe_stop(ros_node, io, tmp_path):
         np.testing.assert_allclose([last.x, last.y, last.z], START, atol=1e-3)
         # fresh commands leave the safe stop
         n0 = len(states)
-        spin_until(ros_node, lambda: (pub.publish(command(gravity_torque(), 0)) or
+        spin_until(ros_node, lambda: (pub.publish(command_now(gravity_torque())) or
                                       len(states) > n0 + 100), 20.0, 'states under command',
                    procs)
         spin_until(ros_node, lambda: 'leaving the safe stop' in plant.output(), 10.0,
@@ -168,6 +176,47 @@ def test_real_time_safe_stop(ros_node, io, tmp_path):
     # SIGINT is a stop request seen between callbacks, not an exception inside one (before,
     # about one stop in eight of a busy real-time plant logged a traceback)
     assert 'Traceback' not in plant.output() and 'Exception in' not in plant.output()
+
+
+def test_real_time_commands_need_a_current_stamp(ros_node, io, tmp_path):
+    """Real time: a command stamped in the future, older than command_timeout, zero, or not
+    after the newest one taken is dropped with the reason; current ones are applied."""
+    import time
+    states, poses, pub, diags = io
+    plant = start_node('plant', tmp_path, ['lockstep:=false', 'command_timeout:=0.2'],
+                       label='plant_stamps')
+    procs = [plant]
+    try:
+        spin_until(ros_node, lambda: 'safe stop engaged' in plant.output(), 20.0,
+                   'the plant stepping', procs)
+        n0 = len(states)
+        spin_until(ros_node, lambda: (pub.publish(command_now(gravity_torque())) or
+                                      len(states) > n0 + 20), 20.0, 'states under command',
+                   procs)
+        now = time.time_ns()
+        offsets = {'in the future': 10**9, 's old (more than': -10**9}
+        for reason, offset in offsets.items():
+            msg = command([50.0, 50.0, 50.0, 50.0], 0)
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(now + offset, 10**9)
+            pub.publish(msg)
+            spin_until(ros_node, lambda: diags.find('plant', reason), 10.0,
+                       f'a command dropped: {reason}', procs)
+        marked = gravity_torque() + 0.5
+        newest = command_now(marked)
+        earlier = command([50.0, 50.0, 50.0, 50.0], 0)
+        stamp = newest.header.stamp.sec * 10**9 + newest.header.stamp.nanosec - 10**7
+        earlier.header.stamp.sec, earlier.header.stamp.nanosec = divmod(stamp, 10**9)
+        pub.publish(newest)
+        # taken (applied) first: the real-time reader keeps only the newest sample
+        spin_until(ros_node, lambda: any(np.allclose(m.effort, marked) for m in states[-5:]),
+                   10.0, 'the newest command applied', procs)
+        pub.publish(earlier)        # 10 ms before the newest one taken: out of order
+        spin_until(ros_node, lambda: diags.find('plant', 'older than the newest one taken'),
+                   10.0, 'an out-of-order command dropped', procs)
+        # none of the dropped ones was ever applied
+        assert all(max(abs(e) for e in m.effort) < 50.0 for m in states[n0:])
+    finally:
+        assert plant.stop() == 0, plant.output()
 
 
 def test_sigterm_stops_a_busy_plant_cleanly(ros_node, io, tmp_path):

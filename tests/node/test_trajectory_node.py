@@ -20,17 +20,26 @@ def traj(ros_node, tmp_path_factory):
     from rosgraph_msgs.msg import Clock
     from trajectory_msgs.msg import MultiDOFJointTrajectory
     from redelta_nodes import qos
-    refs = []
-    ros_node.create_subscription(MultiDOFJointTrajectory, 'reference', refs.append, qos.STREAM)
+    refs, steps = [], {}
+
+    def on_reference(msg):
+        # indexed as they come: the tests look up steps after every message
+        refs.append(msg)
+        steps.setdefault(step_of(msg), sample(msg))
+
+    ros_node.create_subscription(MultiDOFJointTrajectory, 'reference', on_reference,
+                                 qos.STREAM)
     clock = ros_node.create_publisher(Clock, '/clock', qos.CONTROL)
     goal = ros_node.create_publisher(PointStamped, 'goal', qos.EVENTS)
     diags = DiagnosticsCollector(ros_node)
-    # lookahead 20 (not the config's 50) keeps the expected step ranges short
+    # lookahead 20 (not the config's 50) keeps the expected step ranges short; the plan
+    # starts at the task's start (no plant here to measure one)
     proc = start_node('trajectory', tmp_path_factory.mktemp('trajectory'),
-                      ['cycles:=1', 'lookahead:=20'])
+                      ['cycles:=1', 'lookahead:=20', 'start_from_measured:=false'])
     spin_until(ros_node, lambda: clock.get_subscription_count() > 0 and
                goal.get_subscription_count() > 0, 20.0, 'trajectory subs', [proc])
-    yield {'refs': refs, 'clock': clock, 'goal': goal, 'diags': diags, 'proc': proc}
+    yield {'refs': refs, 'steps': steps, 'clock': clock, 'goal': goal, 'diags': diags,
+           'proc': proc}
     assert proc.stop() == 0, proc.output()
 
 
@@ -56,23 +65,23 @@ def tick_until(ros_node, traj, step, predicate, what, timeout=10.0):
                    [traj['proc']])
 
 
-def by_step(refs):
-    out = {}
-    for m in refs:
-        k = (m.header.stamp.sec * 10**9 + m.header.stamp.nanosec) // NS
-        t = m.points[0].transforms[0].translation
-        v = m.points[0].velocities[0].linear
-        out[k] = (np.array([t.x, t.y, t.z]), np.array([v.x, v.y, v.z]))
-    return out
+def step_of(msg):
+    return (msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec) // NS
+
+
+def sample(msg):
+    t = msg.points[0].transforms[0].translation
+    v = msg.points[0].velocities[0].linear
+    return np.array([t.x, t.y, t.z]), np.array([v.x, v.y, v.z])
 
 
 def test_runs_ahead_of_the_clock_and_matches_the_plan(ros_node, traj):
     task = load_task(CONFIG / 'tasks' / 'pick_and_place.yaml')
     task.cycles = 1
     plan = plan_task(ROBOT, task)
-    tick_until(ros_node, traj, 0, lambda: len(by_step(traj['refs'])) >= 21, 'steps 0..20')
-    tick_until(ros_node, traj, 100, lambda: 120 in by_step(traj['refs']), 'steps up to 120')
-    got = by_step(traj['refs'])
+    tick_until(ros_node, traj, 0, lambda: len(traj['steps']) >= 21, 'steps 0..20')
+    tick_until(ros_node, traj, 100, lambda: 120 in traj['steps'], 'steps up to 120')
+    got = traj['steps']
     assert sorted(got) == list(range(121))          # every step once, none skipped
     for k in (0, 7, 60, 120):
         p, v, _ = plan.sample(k * 1e-3)
@@ -109,9 +118,11 @@ def test_goal_retargets_online(ros_node, traj):
     traj['goal'].publish(msg)
     spin_until(ros_node, lambda: traj['diags'].find('trajectory', 'goal accepted'), 10.0,
                'goal accepted', [traj['proc']])
-    # 2 s later: arrived and at rest
-    tick_until(ros_node, traj, 2000, lambda: 2020 in by_step(traj['refs']), 'step 2020')
-    got = by_step(traj['refs'])
+    # 2 s later: arrived and at rest (the clock advances as a plant's does, 20 steps a time)
+    for step in range(140, 2001, 20):
+        tick_until(ros_node, traj, step, lambda: step + 20 in traj['steps'],
+                   f'step {step + 20}')
+    got = traj['steps']
     np.testing.assert_allclose(got[2020][0], goal, atol=1e-12)
     np.testing.assert_allclose(got[2020][1], 0.0, atol=1e-12)
     # continuity: no jump between consecutive steps around the switch
@@ -146,3 +157,116 @@ def test_unreachable_task_exits_cleanly(tmp_path):
     out = proc.output()
     proc.stop()
     assert code == 2 and 'not reachable' in out and 'Traceback' not in out, out
+
+
+def test_hostile_clock_neither_floods_nor_stalls(ros_node, traj):
+    """A /clock far ahead, negative or with nanosec >= 10^9 is dropped, one going back
+    publishes nothing, and the genuine clock then goes on without a gap; a repeated clock (the
+    plant re-sending while it waits) publishes the references from its step on again, the
+    same ones."""
+    from rosgraph_msgs.msg import Clock
+    last_clock = max(traj['steps']) - 20
+    for sec, nanosec, why in ((2**31 - 1, 999_999_999, 'max_clock_jump'), (-5, 0, 'negative'),
+                              (1, 1_000_000_000, 'nanosec')):
+        bad = Clock()
+        bad.clock.sec, bad.clock.nanosec = sec, nanosec
+        traj['clock'].publish(bad)
+        spin_until(ros_node, lambda: traj['diags'].find('trajectory', why), 10.0,
+                   f'/clock dropped ({why})', [traj['proc']])
+    tick(traj, 0)                                    # back in time: nothing new
+    for step in range(last_clock + 20, last_clock + 81, 20):
+        tick_until(ros_node, traj, step, lambda: step + 20 in traj['steps'],
+                   f'step {step + 20}')
+    assert max(traj['steps']) == last_clock + 100
+    count = len(traj['refs'])
+    tick(traj, last_clock + 80)                      # a re-send: steps 80..100 once more
+    spin_until(ros_node, lambda: len(traj['refs']) >= count + 21, 10.0, 'the re-published',
+               [traj['proc']])
+    seen = {}
+    for m in traj['refs']:
+        k = (m.header.stamp.sec * 10**9 + m.header.stamp.nanosec) // NS
+        t = m.points[0].transforms[0].translation
+        assert seen.setdefault(k, (t.x, t.y, t.z)) == (t.x, t.y, t.z), f'step {k} differs'
+    assert sorted(seen) == list(range(min(seen), max(seen) + 1)), 'a step is missing'
+    assert max(seen) == last_clock + 100
+    assert traj['proc'].alive()
+    assert 'Traceback' not in traj['proc'].output()
+
+
+def test_real_time_start_hold_and_resume(ros_node, tmp_path):
+    """Real time: the node starts from the measured pose (not the task's start) and holds
+    it until a controller commands; then it plays the task ahead of time, holds at the
+    measured pose when the platform does not follow (here: it never moves), and goes on
+    with the task from there on the resume service."""
+    import time
+    from sensor_msgs.msg import JointState
+    from std_srvs.srv import Trigger
+    from trajectory_msgs.msg import MultiDOFJointTrajectory
+    from ros_support import NodeProcess
+    from node_support import NODES
+    from redelta_nodes import qos
+    refs = []
+    ros_node.create_subscription(MultiDOFJointTrajectory, '/rtt/reference', refs.append,
+                                 qos.stream(False))
+    states = ros_node.create_publisher(JointState, '/rtt/joint_states', qos.REALTIME)
+    commands = ros_node.create_publisher(JointState, '/rtt/joint_command', qos.REALTIME)
+    proc = NodeProcess('redelta_nodes', 'trajectory', log_dir=tmp_path, label='rtt',
+                       ros_args=['--params-file', str(NODES / 'trajectory.yaml'),
+                                 '-p', 'lockstep:=false', '-p', 'use_sim_time:=false',
+                                 '-p', 'rate:=200.0', '-r', '__ns:=/rtt']).start()
+    measured = np.array([-0.11, 0.03, -0.79])       # not the task's start (-0.1525, 0, -0.775)
+    q = ROBOT.inverse_kinematics(measured).tolist()
+
+    def send_state():
+        msg = JointState(name=list(ROBOT.joint_names), position=q, velocity=[0.0] * ROBOT.n)
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(time.time_ns(), 10**9)
+        states.publish(msg)
+
+    def pump(seconds, until=lambda: False):
+        """Publish the (unmoving) state every 10 ms for ``seconds`` or until ``until()``."""
+        end = time.monotonic() + seconds
+        while time.monotonic() < end and not until():
+            send_state()
+            step = time.monotonic() + 0.01
+            spin_until(ros_node, lambda: time.monotonic() > step, 5.0, 'a tick', [proc])
+
+    def position(msg):
+        t = msg.points[0].transforms[0].translation
+        return np.array([t.x, t.y, t.z])
+    try:
+        spin_until(ros_node, lambda: states.get_subscription_count() > 0, 20.0,
+                   'trajectory subscriptions', [proc])
+        pump(10.0, lambda: len(refs) > 60)
+        assert len(refs) > 60
+        # holding the measured pose (no controller yet), ahead of time
+        np.testing.assert_allclose(position(refs[-1]), measured, atol=1e-12)
+        ahead = refs[-1].header.stamp.sec * 10**9 + refs[-1].header.stamp.nanosec
+        assert ahead > time.time_ns()
+        # a controller commands: the plan starts, from the measured pose
+        command = JointState(name=list(ROBOT.joint_names), effort=[0.0] * ROBOT.n)
+        commands.publish(command)
+        pump(5.0, lambda: 'hold ended: a controller commands' in proc.output())
+        # the platform does not follow: the node holds at the measured pose again
+        pump(10.0, lambda: 'following error' in proc.output())
+        assert 'holding at the measured pose: following error' in proc.output()
+        moved = max(float(np.linalg.norm(position(m) - measured)) for m in refs)
+        assert moved > 0.005                          # it moved off (lookahead ahead), and
+        count = len(refs)
+        pump(0.5)                                     # came back to the measured pose
+        np.testing.assert_allclose(position(refs[-1]), measured, atol=1e-12)
+        # resume: the rest of the task from the hold position
+        client = ros_node.create_client(Trigger, '/rtt/resume')
+        spin_until(ros_node, client.service_is_ready, 10.0, 'resume service', [proc])
+        future = client.call_async(Trigger.Request())
+        spin_until(ros_node, future.done, 10.0, 'resume answer', [proc])
+        assert future.result().success, future.result().message
+        assert 'resumed at cycle 0 waypoint 0' in future.result().message
+        count = len(refs)
+        pump(0.4)
+        assert max(float(np.linalg.norm(position(m) - measured)) for m in refs[count:]) > 1e-4
+        # (the platform still does not follow: it holds again, the second time)
+        pump(10.0, lambda: proc.output().count('holding at the measured pose: following') > 1)
+        assert proc.output().count('holding at the measured pose: following') == 2
+    finally:
+        assert proc.stop() == 0, proc.output()
+    assert 'Traceback' not in proc.output()

@@ -81,14 +81,28 @@ def spin(executor, kind, stop, node):
     own spin() of rclpy 7.1 hangs without firing timers anyway (seen here with a single steady
     timer); its spin_once returns on every event and after the timeout.  The wait-set executor
     creates a timer per spin_once with a timeout, so it waits without one and a steady wake
-    timer on ``node`` bounds how long a stop request waits (0.2 s)."""
+    timer on ``node`` bounds how long a stop request waits (0.2 s).  An exception that escapes
+    a callback anyway (the node's callbacks are guarded, see node_base) is counted by the
+    node's guard and the loop goes on."""
+    guard = getattr(node, 'guard', None)
+
+    def once(**kwargs):
+        try:
+            executor.spin_once(**kwargs)
+        except (KeyboardInterrupt, ExternalShutdownException):
+            raise
+        except Exception as exc:
+            if guard is None or not rclpy.ok():
+                raise
+            guard.record('executor', exc)
+
     if kind == 'events':
         while not stop and rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
+            once(timeout_sec=0.1)
     else:
         wake = node.create_timer(0.2, lambda: None, clock=STEADY)
         while not stop and rclpy.ok():
-            executor.spin_once()
+            once()
         node.destroy_timer(wake)
 
 
@@ -160,7 +174,26 @@ class ThrottledLog:
         now = time.monotonic()
         if now - self._last.get(key, -1e9) >= self.period:
             self._last[key] = now
-            getattr(self.logger, level)(text)
+            log_at(self.logger, level, text)
+
+
+def log_at(logger, level, text):
+    """Log ``text`` at ``level`` ('debug', 'info', 'warning' or 'error').
+
+    rclpy remembers the severity of each call site (file and line) and raises ValueError when
+    the same call site logs at another severity, so each severity has its own call here (one
+    ``getattr(logger, level)(text)`` would raise as soon as two severities passed through
+    it)."""
+    if level == 'error':
+        logger.error(text)
+    elif level == 'warning':
+        logger.warning(text)
+    elif level == 'info':
+        logger.info(text)
+    elif level == 'debug':
+        logger.debug(text)
+    else:
+        raise ValueError(f"level: expected 'debug', 'info', 'warning' or 'error', got {level!r}")
 
 
 class DropCounter:

@@ -28,10 +28,35 @@ def ns_to_stamp(ns, out=None):
     return out
 
 
+def stamp_problem(ns, now_ns, newest_ns, max_age_ns, max_ahead_ns):
+    """Why a real-time stamp ``ns`` (int ns, the sender's clock) cannot be taken at ``now_ns``
+    (this node's clock), or None.  Taken: not older than ``max_age_ns``, at most
+    ``max_ahead_ns`` in the future (clock offsets between hosts, scheduling), and after
+    ``newest_ns``, the newest stamp taken so far (None: nothing yet)."""
+    if ns > now_ns + max_ahead_ns:
+        return f'header.stamp: {(ns - now_ns) * 1e-9:.6f} s in the future'
+    if now_ns - ns > max_age_ns:
+        return f'header.stamp: {(now_ns - ns) * 1e-9:.6f} s old (more than ' \
+               f'{max_age_ns * 1e-9:g} s)'
+    if newest_ns is not None and ns <= newest_ns:
+        return (f'header.stamp: {"the same as" if ns == newest_ns else "older than"} the '
+                f'newest one taken ({(newest_ns - ns) * 1e-9:.6f} s)')
+    return None
+
+
+def brief(items, count=6, length=40):
+    """A short repr of a list for an error text: at most ``count`` items, each string cut to
+    ``length`` characters (a hostile message may carry megabytes of names)."""
+    items = list(items[:count + 1]) if hasattr(items, '__getitem__') else list(items)
+    shown = [x[:length] + '...' if isinstance(x, str) and len(x) > length else x
+             for x in items[:count]]
+    return repr(shown)[:-1] + (', ...]' if len(items) > count else ']')
+
+
 def _finite(values, field):
     arr = np.asarray(values, dtype=float)
     if not np.isfinite(arr).all():
-        raise MessageError(f'{field}: non-finite value in {np.round(arr, 6).tolist()}')
+        raise MessageError(f'{field}: non-finite value in {brief(np.round(arr, 6).tolist())}')
     return arr
 
 
@@ -55,11 +80,12 @@ class JointStateReader:
             return self._last_order
         unknown = [n for n in names if n not in self._index]
         if unknown:
-            raise MessageError(f'name: unknown joint(s) {unknown}; expected {list(self.names)}')
+            raise MessageError(f'name: unknown joint(s) {brief(unknown)}; expected '
+                               f'{list(self.names)}')
         missing = [n for n in self.names if n not in names]
         if missing or len(names) != len(self.names):
-            raise MessageError(f'name: missing or repeated joint(s) {missing or list(names)}; '
-                               f'expected {list(self.names)}')
+            raise MessageError(f'name: missing or repeated joint(s) '
+                               f'{brief(missing or list(names))}; expected {list(self.names)}')
         order = np.array([names.index(n) for n in self.names])
         self._last_names, self._last_order = names, order
         return order
@@ -80,12 +106,16 @@ class JointStateReader:
 
 
 def read_reference(msg):
-    """trajectory_msgs/MultiDOFJointTrajectory (one point, joint 'platform') -> p, v, a (3,)."""
+    """trajectory_msgs/MultiDOFJointTrajectory (one point, joint 'platform', base frame) ->
+    p, v, a (3,)."""
+    if msg.header.frame_id not in ('', BASE_FRAME):
+        raise MessageError(f'header.frame_id: expected {BASE_FRAME!r} (or empty), got '
+                           f'{msg.header.frame_id[:40]!r}')
     if len(msg.points) != 1:
         raise MessageError(f'points: expected exactly 1 point, got {len(msg.points)}')
     if list(msg.joint_names) != [PLATFORM_JOINT]:
         raise MessageError(f'joint_names: expected [{PLATFORM_JOINT!r}], got '
-                           f'{list(msg.joint_names)}')
+                           f'{brief(msg.joint_names)}')
     point = msg.points[0]
     for field in ('transforms', 'velocities', 'accelerations'):
         if len(getattr(point, field)) != 1:
@@ -134,8 +164,11 @@ def set_vector3(vec, values):
 
 
 def read_wrench(msg, field='wrench'):
-    """geometry_msgs/WrenchStamped -> force (3,) N.  The torque part must be finite too (the
-    platform only translates, so a torque does nothing and is ignored)."""
+    """geometry_msgs/WrenchStamped in the base frame -> force (3,) N.  The torque part must be
+    finite too (the platform only translates, so a torque does nothing and is ignored)."""
+    if msg.header.frame_id not in ('', BASE_FRAME):
+        raise MessageError(f'header.frame_id: expected {BASE_FRAME!r} (or empty), got '
+                           f'{msg.header.frame_id[:40]!r}')
     read_vector3(msg.wrench.torque, f'{field}.torque')
     return read_vector3(msg.wrench.force, f'{field}.force')
 
@@ -144,7 +177,7 @@ def read_point(msg):
     """geometry_msgs/PointStamped -> (3,) m; frame must be empty or the base frame."""
     if msg.header.frame_id not in ('', BASE_FRAME):
         raise MessageError(f'header.frame_id: expected {BASE_FRAME!r} (or empty), got '
-                           f'{msg.header.frame_id!r}')
+                           f'{msg.header.frame_id[:40]!r}')
     return read_vector3(msg.point, 'point')
 
 

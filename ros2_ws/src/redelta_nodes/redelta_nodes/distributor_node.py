@@ -10,9 +10,26 @@ joint_reference, which would cost a second FK per step for the same numbers) and
     tau = TorqueDistributor.solve(p, W)                        N m -> ``joint_command`` (effort)
 
 One wrench, split by the distributor: the arms never fight each other in joint space.
-Lockstep: the command for step k is computed once the state, joint reference and
-feedforward stamped t_k have all arrived (so runs are deterministic).  Real time: computed
-when the reference of a stamp is complete, with the newest measured state.
+Lockstep: the command for step k is computed once the state, reference and feedforward
+stamped t_k have all arrived (so runs are deterministic).  The plant publishes the state of
+step k + 1 only after the command of step k, so after the first step only a state stamped
+exactly one period (1 / ``rate``) after the last command is taken, and only once that command
+is out; a re-sent state of the step just answered is answered again.  References and
+feedforwards run ahead: those of steps already taken are dropped, at most ``buffer_capacity``
+future ones are kept per topic (the farthest are dropped first).
+
+Real time: every state is answered at once with a command stamped with the state's own
+stamp (so the plant measures state-to-command latency), computed with the reference and
+feedforward of the state's time, interpolated between the two samples around it (the
+trajectory publishes ``lookahead`` periods ahead).  A state must be newer than the newest
+taken, at most ``state_timeout`` old and at most ``stamp_tolerance`` in the future; a state
+that no reference covers within ``reference_timeout`` is not answered (the plant's safe stop
+takes over), and neither is anything while states stop coming (reported).
+
+Untrusted input: a state feeds the failure detector only when a command is computed from it
+(and once), so a malformed or hostile sample neither blocks the genuine one of its step nor
+flags a motor; a second writer on an input topic is reported as ERROR
+(:class:`redelta_nodes.node_base.PublisherWatch`).
 
 Failed actuators: the applied effort reported by the plant is compared with the previous
 command (:class:`redelta_core.control.ActuatorFailureDetector`); a flagged actuator is
@@ -23,10 +40,10 @@ loss.
 """
 
 import time
+from collections import deque
 
 import numpy as np
 from geometry_msgs.msg import WrenchStamped
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
@@ -34,12 +51,35 @@ from redelta_core.control import ActuatorFailureDetector, StateEstimator, TaskSp
 from redelta_core.distribution import DistributionStatus, TorqueDistributor
 
 from . import qos
-from .common import (ERROR, OK, STEADY, WARN, Diagnostics, DropCounter, ThrottledLog,
+from .common import (ERROR, STEADY, WARN, Diagnostics, DropCounter, ThrottledLog,
                      executor_spec, run_node)
-from .conversions import JointStateReader, MessageError, read_reference, read_wrench, stamp_ns
+from .conversions import (JointStateReader, MessageError, read_reference, read_wrench, stamp_ns,
+                          stamp_problem)
+from .node_base import ControlNode, PublisherWatch
 from .parameters import ParameterSet, Spec, StartupError, load_robot_parameter, one_of
+from .stamp_buffer import StampBuffer
 
-WINDOW = 20000   # solve times kept for the percentiles
+NS = 1_000_000_000
+WINDOW = 20000          # solve times kept for the percentiles
+RESEND_ANSWER_S = 0.005  # lockstep: a re-sent state is answered at most this often
+EVENTS_KEPT = 20
+
+
+def _at(buffer, stamp, timeout):
+    """The value of ``buffer`` (a StampBuffer of arrays or tuples of arrays) at ``stamp``:
+    linear in time between the two samples that bracket it, the nearest one when it is
+    within ``timeout`` (ns) beyond them, else None."""
+    below, above = buffer.around(stamp)
+    if below is not None and above is not None and above[0] > below[0]:
+        w = (stamp - below[0]) / (above[0] - below[0])
+        a, b = below[1], above[1]
+        if isinstance(a, tuple):
+            return tuple(x + w * (y - x) for x, y in zip(a, b))
+        return a + w * (b - a)
+    nearest = below if below is not None else above
+    if nearest is None or abs(stamp - nearest[0]) > timeout:
+        return None
+    return nearest[1]
 
 
 def parameter_specs():
@@ -50,6 +90,8 @@ def parameter_specs():
              read_only=True),
         Spec('lockstep', True, 'wait for state, joint reference and feedforward of the same '
              'stamp (true) or use the newest state (false)', read_only=True),
+        Spec('rate', 1000.0, 'lockstep: the plant rate, Hz (the next state comes one period '
+             'after the last command)', (1.0, 10000.0), read_only=True),
         Spec('kp', 15000.0, 'task-space stiffness gain, 1/s^2 (scaled by M(p))',
              (0.0, 1.0e6)),
         Spec('kd', 250.0, 'task-space damping gain, 1/s (scaled by M(p))', (0.0, 1.0e4)),
@@ -70,11 +112,28 @@ def parameter_specs():
              'many subscribers (e.g. 2: the plant and a recorder; the plant re-sends its state '
              'meanwhile), so a recorder loses no command to discovery', (0, 100),
              read_only=True),
+        Spec('state_timeout', 0.05, 'real time: joint_states older than this (s) are dropped; '
+             'none for this long is reported', (0.001, 10.0)),
+        Spec('reference_timeout', 0.05, 'real time: a state whose time no reference and '
+             'feedforward cover within this (s) is not answered; older ones are dropped',
+             (0.001, 10.0)),
+        Spec('max_lead', 1.0, 'real time: references and feedforwards stamped more than this '
+             '(s) ahead are dropped', (0.001, 100.0)),
+        Spec('max_loop_residual', 0.001, 'joint_states whose angles close the arm loops worse '
+             'than this (RMS, m) are dropped: no platform pose has them (encoder noise of s '
+             'rad gives about upper_arm_length x s)', (1e-9, 1.0)),
+        Spec('command_lead', 0.0, 'real time: the command is computed for this long after its '
+             'state (the reference of that time, the state predicted as p + v lead), s: the '
+             'plant applies it from its next tick', (0.0, 1.0)),
+        Spec('stamp_tolerance', 0.005, 'real time: inputs stamped more than this (s) in the '
+             'future are dropped (clock offset between hosts)', (0.0, 1.0)),
+        Spec('buffer_capacity', 20000, 'lockstep: references and feedforwards kept per topic '
+             'for steps still to come', (100, 10000000), read_only=True),
         executor_spec(),
     ]
 
 
-class DistributorNode(Node):
+class DistributorNode(ControlNode):
     def __init__(self):
         super().__init__('distributor', namespace='delta')
         self.params = ParameterSet(self, parameter_specs(), self._on_change)
@@ -105,9 +164,16 @@ class DistributorNode(Node):
         self.log = ThrottledLog(self.get_logger())
         self.state_reader = JointStateReader(self.robot.joint_names,
                                              ('position', 'velocity', 'effort'))
-        self.states, self.references, self.wrenches = {}, {}, {}
-        self.latest_state = None
+        capacity = prm['buffer_capacity']
+        self.dt_ns = int(round(NS / prm['rate']))
+        self.pending_state = None       # lockstep: (stamp ns, q, qdot, effort) of the next step
+        self.references = StampBuffer(capacity)
+        self.wrenches = StampBuffer(capacity)
+        self.latest_state = None        # real time: (stamp ns, steady s of arrival)
+        self.uncovered_states = 0       # real time: states no reference covered
+        self.stale = False              # real time: not commanding for want of a fresh state
         self.last_command = None        # (stamp ns, tau)
+        self.last_answer = 0.0          # lockstep: steady time of the last re-sent answer
         self.command = JointState(name=list(self.robot.joint_names))
         self.pub = self.create_publisher(JointState, 'joint_command', qos.control(self.lockstep))
         self.subscribers_ready = False
@@ -124,7 +190,9 @@ class DistributorNode(Node):
         self.last_result = None
         self.copper_energy = 0.0
         self.last_stamp = None
-        self.events = []
+        self.events = deque(maxlen=EVENTS_KEPT)
+        self.watch = PublisherWatch(
+            self, {'joint_states': 1, 'reference': 1, 'wrench_feedforward': 1}, self._report)
         self.create_timer(0.5, self._report, clock=STEADY)
 
     # ------------------------------------------------------------------ parameters
@@ -165,19 +233,63 @@ class DistributorNode(Node):
             self.drops.drop('joint_states', str(exc))
             return
         ns = stamp_ns(msg.header.stamp)
-        if self.last_command is not None and ns == self.last_command[0]:
-            if self._subscribers_ready():
-                self.pub.publish(self.command)  # the plant re-sent this step: answer again
+        if not self.lockstep:
+            self._on_real_time_state(ns, q, qd, effort)
             return
-        if self.last_stamp is not None and ns <= self.last_stamp and self.lockstep:
-            return                              # an old step
-        if self.latest_state is not None and ns == self.latest_state[0]:
-            return                              # a re-sent state still waiting for its inputs
-        self._check_failures(effort)
-        self.latest_state = (ns, q, qd)
-        if self.lockstep:
-            self.states[ns] = (q, qd)
-            self._try(ns)
+        if self.last_command is not None and ns == self.last_command[0]:
+            # the plant re-sent the state of the step just answered: answer again
+            now = time.monotonic()
+            if now - self.last_answer >= RESEND_ANSWER_S and self._subscribers_ready():
+                self.last_answer = now
+                self.pub.publish(self.command)
+            return
+        if self.last_command is not None and ns != self.last_command[0] + self.dt_ns:
+            self.drops.drop('joint_states', f'stamp {ns} ns is not the next step ('
+                            f'{self.last_command[0] + self.dt_ns} ns)')
+            return
+        self.pending_state = (ns, q, qd, effort)
+        self._try(ns)
+
+    def _on_real_time_state(self, ns, q, qd, effort):
+        """Real time: answer the state at once, with the reference and feedforward of its
+        own time (interpolated between the two that bracket it), stamped with its stamp."""
+        newest = None if self.latest_state is None else self.latest_state[0]
+        reason = stamp_problem(ns, time.time_ns(), newest,
+                               int(self.params['state_timeout'] * NS),
+                               int(self.params['stamp_tolerance'] * NS))
+        if reason is not None:
+            self.drops.drop('joint_states', reason)
+            return
+        self.latest_state = (ns, time.monotonic())
+        timeout = int(self.params['reference_timeout'] * NS)
+        lead = self.params['command_lead']
+        when = ns + int(lead * NS)
+        reference = _at(self.references, when, timeout)
+        feedforward = _at(self.wrenches, when, timeout)
+        if reference is None or feedforward is None:
+            self.log('no reference', f'no reference and feedforward within '
+                     f'{self.params["reference_timeout"]} s of the state at {ns} ns: not '
+                     'commanding')
+            self.uncovered_states += 1
+            return
+        (p_ref, v_ref), w_ff = reference, feedforward
+        self._compute(ns, q, qd, p_ref, v_ref, w_ff, effort, lead)
+        self.references.advance(ns - timeout)
+        self.wrenches.advance(ns - timeout)
+
+    def _real_time_input(self, topic, ns):
+        """Whether a real-time reference or feedforward stamped ``ns`` can be taken: not older
+        than reference_timeout, not more than max_lead ahead (they come ahead of their time)."""
+        now = time.time_ns()
+        if ns < now - self.params['reference_timeout'] * NS:
+            self.drops.drop(topic, f'header.stamp: {(now - ns) * 1e-9:.6f} s old (more than '
+                            f'reference_timeout = {self.params["reference_timeout"]} s)')
+            return False
+        if ns > now + self.params['max_lead'] * NS:
+            self.drops.drop(topic, f'header.stamp: {(ns - now) * 1e-9:.6f} s ahead (more than '
+                            f'max_lead = {self.params["max_lead"]} s)')
+            return False
+        return True
 
     def _on_reference(self, msg):
         try:
@@ -186,8 +298,13 @@ class DistributorNode(Node):
             self.drops.drop('reference', str(exc))
             return
         ns = stamp_ns(msg.header.stamp)
-        self.references[ns] = (p, v)
-        self._try(ns)
+        if not self.lockstep and not self._real_time_input('reference', ns):
+            return
+        reason = self.references.put(ns, (p, v))
+        if reason is not None:
+            self.drops.drop('reference', reason)
+        elif self.lockstep:
+            self._try(ns)
 
     def _on_wrench(self, msg):
         try:
@@ -196,10 +313,17 @@ class DistributorNode(Node):
             self.drops.drop('wrench_feedforward', str(exc))
             return
         ns = stamp_ns(msg.header.stamp)
-        self.wrenches[ns] = wrench
-        self._try(ns)
+        if not self.lockstep and not self._real_time_input('wrench_feedforward', ns):
+            return
+        reason = self.wrenches.put(ns, wrench)
+        if reason is not None:
+            self.drops.drop('wrench_feedforward', reason)
+        elif self.lockstep:
+            self._try(ns)
 
     def _check_failures(self, effort):
+        """Feed the applied effort of the state a command is computed from to the detector
+        (the effort the plant applied with our previous command)."""
         if self.last_command is None or not self.params['failure_detection']:
             return
         new = self.detector.update(self.last_command[1], effort)
@@ -219,34 +343,56 @@ class DistributorNode(Node):
 
     # ------------------------------------------------------------------ control
     def _try(self, ns):
+        """Lockstep: command step ``ns`` once its state, reference and feedforward are in."""
+        if self.pending_state is None or self.pending_state[0] != ns:
+            return
         if ns not in self.references or ns not in self.wrenches:
             return
-        if self.lockstep:
-            if ns not in self.states:
-                return
-            q, qd = self.states.pop(ns)
-        else:
-            if self.latest_state is None:
-                return
-            _, q, qd = self.latest_state
-        p_ref, v_ref = self.references.pop(ns)
-        w_ff = self.wrenches.pop(ns)
-        self._compute(ns, q, qd, p_ref, v_ref, w_ff)
-        # forget everything older than this step (lost or superseded samples)
-        for buf in (self.states, self.references, self.wrenches):
-            if len(buf) > 0 and min(buf) < ns:
-                for key in [k for k in buf if k < ns]:
-                    del buf[key]
+        _, q, qd, effort = self.pending_state
+        self.pending_state = None           # used, or unusable: the step waits for another
+        p_ref, v_ref = self.references.get(ns)
+        if not self._compute(ns, q, qd, p_ref, v_ref, self.wrenches.get(ns), effort):
+            return
+        self.references.advance(ns)
+        self.wrenches.advance(ns)
 
-    def _compute(self, ns, q, qd, p_ref, v_ref, w_ff):
+    def _check_stale(self):
+        """Real time: report when states stop coming (no command then: nothing to answer)."""
+        fresh = (self.latest_state is not None and time.monotonic() - self.latest_state[1]
+                 <= self.params['state_timeout'])
+        if fresh == self.stale:
+            self.stale = not fresh
+            if self.stale:
+                text = (f'no joint_states for more than {self.params["state_timeout"]} s: not '
+                        'commanding (the plant holds itself)')
+                self.get_logger().warning(text)
+                self.events.append(text)
+                self.diagnostics.publish(WARN, text, self._values(), force=True)
+            else:
+                self.get_logger().info('joint_states fresh again: commanding')
+
+    def _compute(self, ns, q, qd, p_ref, v_ref, w_ff, effort, lead=0.0):
+        """Command step ``ns`` from the state (q, qdot) and the reference; ``effort`` (the
+        torque the plant applied, for the failure detector).  ``lead`` s: the reference is for
+        that much later than the state, which is predicted to then as p + v lead.  Returns
+        False, commanding nothing, when the state admits no platform estimate (joint angles
+        no robot pose has)."""
         started = time.perf_counter()
         try:
             state = self.state_estimator.estimate(q, qd)
-            wrench = self.controller.wrench(state, p_ref, v_ref, w_ff)
         except (ValueError, np.linalg.LinAlgError) as exc:
-            # unreachable estimate (an inconsistent measurement): hold with the feedforward
             self.drops.drop('joint_states', f'state estimate failed: {exc}')
-            return
+            return False
+        if not state.residual <= self.params['max_loop_residual']:
+            self.drops.drop('joint_states', f'position: joint angles of no platform pose (loop '
+                            f'closure off by {state.residual:.3g} m, more than '
+                            f'max_loop_residual = {self.params["max_loop_residual"]} m)')
+            return False
+        if lead:
+            state.position = state.position + lead * state.velocity
+        if effort is not None:
+            self._check_failures(effort)
+        wrench = self.controller.wrench(state, p_ref, v_ref, w_ff)
         result = self.distributor.solve(state.position, wrench, state.jacobian)
         tau = result.tau
         self.last_result = result
@@ -265,6 +411,7 @@ class DistributorNode(Node):
         self.compute_times[(self.steps - 1) % WINDOW] = time.perf_counter() - started
         if result.status in (DistributionStatus.INFEASIBLE, DistributionStatus.INVALID_INPUT):
             self.log('distribution', f'distribution {result.status.value}: {result.message}')
+        return True
 
     def _subscribers_ready(self):
         """Whether joint_command has its ``wait_for_subscribers`` readers (checked until it
@@ -296,23 +443,28 @@ class DistributorNode(Node):
             'copper_loss_w': f'{res.copper_loss:.4f}' if res else 'nan',
             'copper_energy_j': f'{self.copper_energy:.6f}',
             'last_event': self.events[-1] if self.events else '',
+            'buffered': f'{len(self.references)} references, {len(self.wrenches)} '
+                        'feedforwards',
         }
-        values.update(self.drops.values())
-        return values
+        if not self.lockstep:
+            values['state_stale'] = self.stale
+            values['uncovered_states'] = self.uncovered_states
+        return self.input_values(values)
 
     def _report(self):
+        if not self.lockstep:
+            self._check_stale()
         values = self._values()
         res = self.last_result
-        if self.detector.failed.any():
-            level, text = WARN, f'failed actuators {values["detected_failures"]} disabled'
-        elif res is not None and res.status != DistributionStatus.OK:
-            level = ERROR if res.status == DistributionStatus.INFEASIBLE else WARN
-            text = f'{res.status.value}: {res.message}'
-        elif self.drops.counts:
-            level, text = WARN, self.drops.last_reason
-        else:
-            level, text = OK, 'running'
-        self.diagnostics.publish(level, text, values, force=True)
+        failed = self.detector.failed.any()
+        troubled = res is not None and res.status != DistributionStatus.OK
+        self.publish_status(
+            values,
+            (WARN, f'failed actuators {values["detected_failures"]} disabled')
+            if failed else None,
+            (ERROR if res.status == DistributionStatus.INFEASIBLE else WARN,
+             f'{res.status.value}: {res.message}') if troubled else None,
+            (WARN, 'no fresh joint_states: not commanding') if self.stale else None)
 
 
 def main(args=None):

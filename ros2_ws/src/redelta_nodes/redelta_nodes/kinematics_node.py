@@ -5,19 +5,20 @@ For every ``reference`` (platform p, v, a) it publishes, with the same stamp:
   robot's joints (names from the robot YAML);
 - ``wrench_feedforward`` (geometry_msgs/WrenchStamped, base frame): the task wrench
   W = M(p) a + h(p, v) N that makes the platform follow the reference.
-A malformed or unreachable reference is dropped with a throttled warning and a diagnostic.
+A malformed or unreachable reference is dropped with a throttled warning and a diagnostic;
+a second writer on ``reference`` is reported as ERROR.
 """
 
 from geometry_msgs.msg import WrenchStamped
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from redelta_core import UnreachableError
 
 from . import qos
-from .common import OK, STEADY, WARN, Diagnostics, DropCounter, executor_spec, run_node
+from .common import STEADY, Diagnostics, DropCounter, executor_spec, run_node
 from .conversions import BASE_FRAME, MessageError, read_reference, set_vector3
+from .node_base import ControlNode, PublisherWatch
 from .parameters import ParameterSet, Spec, load_robot_parameter
 
 
@@ -33,7 +34,7 @@ def parameter_specs():
     ]
 
 
-class KinematicsNode(Node):
+class KinematicsNode(ControlNode):
     def __init__(self):
         super().__init__('kinematics', namespace='delta')
         self.params = ParameterSet(self, parameter_specs())
@@ -51,6 +52,7 @@ class KinematicsNode(Node):
         self.create_subscription(MultiDOFJointTrajectory, 'reference', self._on_reference,
                                  qos.stream(self.lockstep))
         self.count = 0
+        self.watch = PublisherWatch(self, {'reference': 1}, self._report)
         self.create_timer(0.5, self._report, clock=STEADY)
 
     def _on_reference(self, msg):
@@ -77,11 +79,7 @@ class KinematicsNode(Node):
         self.count += 1
 
     def _report(self):
-        values = {'references': self.count}
-        values.update(self.drops.values())
-        level = WARN if self.drops.counts else OK
-        self.diagnostics.publish(level, 'running' if level == OK else self.drops.last_reason,
-                                 values, force=True)
+        self.publish_status(self.input_values({'references': self.count}))
 
 
 def main(args=None):

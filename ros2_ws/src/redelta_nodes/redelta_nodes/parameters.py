@@ -70,7 +70,9 @@ def _normalise(spec, value):
         if not all(isinstance(v, int) and not isinstance(v, bool) for v in values):
             return None, f'expected a list of integers, got {value!r}'
         return values, None
-    if isinstance(spec.default, (list, tuple)) and value is not None:
+    if value is None:
+        return None, 'cannot be unset'
+    if isinstance(spec.default, (list, tuple)):
         return list(value), None
     if spec.range is not None and isinstance(value, (int, float)) and not isinstance(value, bool):
         lo, hi = spec.range
@@ -110,10 +112,22 @@ class ParameterSet:
         return self.values[name]
 
     def _on_set(self, params):
+        """rclpy's set-parameters callback: all of ``params`` are accepted or none.  Never
+        raises (a request from any peer on the domain ends up here)."""
+        try:
+            return self._check_and_apply(params)
+        except Exception as exc:
+            return SetParametersResult(successful=False,
+                                       reason=f'rejected: {type(exc).__name__}: {exc}')
+
+    def _check_and_apply(self, params):
         changes = {}
         for param in params:
             spec = self.specs.get(param.name)
             if spec is None:
+                if not self.node.has_parameter(param.name):
+                    return SetParametersResult(successful=False,
+                                               reason=f'{param.name!r}: no such parameter')
                 continue   # e.g. use_sim_time, handled by rclpy
             if spec.read_only:
                 return SetParametersResult(successful=False,

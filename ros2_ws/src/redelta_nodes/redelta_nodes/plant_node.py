@@ -14,31 +14,41 @@ simulated time reaches that value: reproducible).
 Modes: lockstep (``lockstep: true``): publishes /clock and the state of step k, then waits
 for the joint_command stamped t_k; only then integrates to t_{k+1}.  While waiting it
 re-sends the clock and state every ``resend_period`` s (a reader that joined late still
-starts).  Real time: a wall-clock timer steps at ``rate``; when the newest command is older
-than ``command_timeout`` a safe stop holds the platform (gravity compensation plus damping
-from the plant's own model) until commands are fresh again; reported on /diagnostics.
+starts).  Real time: a wall-clock timer steps at ``rate``; a command is taken only if its
+stamp is at most ``command_timeout`` old, at most ``stamp_tolerance`` in the future and newer
+than the last one taken.  When the newest command is older than ``command_timeout`` a safe
+stop (:class:`redelta_core.simulation.SafeStop`: gravity compensation and damping from the
+plant's own model, then a position hold once the platform is slower than 5 mm/s or has
+braked for 5 / safe_stop_damping s) holds the platform until commands are fresh again;
+reported on /diagnostics with the age of the last command and the ticks since it when the
+stop engaged.
+
+Untrusted input: every message is checked (names, lengths, finite values, stamps, the
+external wrench's frame and magnitude) and dropped with a reason; a second writer on
+joint_command is reported as ERROR (:class:`redelta_nodes.node_base.PublisherWatch`).
 """
 
 import time
 
 import numpy as np
 from geometry_msgs.msg import PoseStamped, WrenchStamped
-from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from redelta_core import UnreachableError
-from redelta_core.simulation import Friction, PlantSimulator, safe_stop_torque
+from redelta_core.simulation import Friction, PlantSimulator, SafeStop
 
 from . import qos
 from .common import (ERROR, OK, STEADY, WARN, Diagnostics, DropCounter, ThrottledLog,
                      executor_spec, run_node)
 from .conversions import (BASE_FRAME, JointStateReader, MessageError, ns_to_stamp, read_wrench,
-                          set_vector3, stamp_ns)
+                          set_vector3, stamp_ns, stamp_problem)
+from .node_base import ControlNode, PublisherWatch
 from .parameters import ParameterSet, Spec, StartupError, finite_vector, load_robot_parameter
 
 NS = 1_000_000_000
 WINDOW = 20000
+MAX_CATCH_UP = 20       # real time: steps a late tick may integrate
 
 
 def parameter_specs():
@@ -69,8 +79,15 @@ def parameter_specs():
         Spec('scheduled_failure_time', 0.0, 'simulated time of the scheduled failure, s',
              (0.0, 1.0e6), read_only=True),
         Spec('command_timeout', 0.02, 'real time: a command older than this (s) engages the '
-             'safe stop', (0.0001, 10.0)),
+             'safe stop; older stamps are dropped', (0.0001, 10.0)),
+        Spec('stamp_tolerance', 0.005, 'real time: a command stamped more than this (s) in '
+             'the future is dropped (clock offset between hosts)', (0.0, 1.0)),
         Spec('safe_stop_damping', 40.0, 'safe stop: task-space damping, 1/s', (0.0, 1000.0)),
+        Spec('safe_stop_stiffness', 400.0, 'safe stop: task-space stiffness of the position '
+             'hold that follows the braking, 1/s^2 (damping^2 / 4: critically damped)',
+             (0.0, 1.0e6)),
+        Spec('max_external_force', 1000.0, 'an external_wrench with a larger force (N) is '
+             'dropped', (0.0, 1.0e6)),
         Spec('resend_period', 0.2, 'lockstep: re-send clock and state while waiting, s',
              (0.01, 10.0)),
         Spec('clock_period_steps', 1, 'lockstep: publish /clock every this many steps (and on '
@@ -88,7 +105,7 @@ def parameter_specs():
     ]
 
 
-class PlantNode(Node):
+class PlantNode(ControlNode):
     def __init__(self):
         super().__init__('plant', namespace='delta')
         self.params = ParameterSet(self, parameter_specs(), self._on_change)
@@ -146,14 +163,18 @@ class PlantNode(Node):
         self.latencies = np.zeros(WINDOW)
         self.latency_count = 0
         self.missed_deadlines = 0
+        self.time_slips = 0
+        self.rt_origin = None           # real time: system-clock ns of simulated time 0
         self.saturated_steps = 0
         self.workspace_stops = 0
         self.rejected_commands = 0
         self.first_wall = self.last_step_wall = None
         self.published_wall = time.perf_counter()
-        self.safe_stop = False
-        self.safe_stop_count = 0
-        self.latest_command = None      # (tau, receipt steady s)
+        self.safe = SafeStop(robot, prm['command_timeout'], prm['safe_stop_damping'],
+                             prm['safe_stop_stiffness'])
+        self.newest_command_ns = None   # real time: stamp of the newest command taken
+        self.max_applied_ratio = 0.0    # max |applied| / limit over every step
+        self.watch = PublisherWatch(self, {'joint_command': 1}, self._report)
         self.create_timer(0.5, self._report, clock=STEADY)
         self.started = False
         if self.lockstep:
@@ -175,6 +196,9 @@ class PlantNode(Node):
         return None
 
     def _on_change(self, changes, values):
+        self.safe.timeout = values['command_timeout']
+        self.safe.damping = values['safe_stop_damping']
+        self.safe.stiffness = values['safe_stop_stiffness']
         if 'failed_actuators' in changes:
             reason = self._check_indices(values['failed_actuators'], None)
             if reason:
@@ -196,9 +220,15 @@ class PlantNode(Node):
     # ------------------------------------------------------------------ inputs
     def _on_wrench(self, msg):
         try:
-            self.external_force = read_wrench(msg)
+            force = read_wrench(msg)
+            magnitude = float(np.linalg.norm(force))
+            if magnitude > self.params['max_external_force']:
+                raise MessageError(f'wrench.force: {magnitude:.6g} N is more than '
+                                   f'max_external_force = {self.params["max_external_force"]} N')
         except MessageError as exc:
             self.drops.drop('external_wrench', str(exc))
+            return
+        self.external_force = force
 
     def _on_command(self, msg):
         try:
@@ -210,10 +240,18 @@ class PlantNode(Node):
         ns = stamp_ns(msg.header.stamp)
         if not self.lockstep:
             now = time.time_ns()
+            reason = stamp_problem(ns, now, self.newest_command_ns,
+                                   int(self.params['command_timeout'] * NS),
+                                   int(self.params['stamp_tolerance'] * NS))
+            if reason is not None:
+                self.rejected_commands += 1
+                self.drops.drop('joint_command', reason)
+                return
+            self.newest_command_ns = ns
             if self.latency_count < 10 * WINDOW:
                 self.latencies[self.latency_count % WINDOW] = (now - ns) * 1e-9
                 self.latency_count += 1
-            self.latest_command = (tau, time.monotonic())
+            self.safe.accept(tau, time.monotonic())
             return
         if ns != self.sim.steps * self.dt_ns or not self.started:
             return                          # an answer to a re-sent state: already stepped
@@ -247,10 +285,17 @@ class PlantNode(Node):
             self.sim.velocity[:] = 0.0
         if self.sim.limited.any():
             self.saturated_steps += 1
+        applied = self.sim.applied
+        ratio = float(np.max(np.where(applied >= 0.0, applied / self.robot.torque_max,
+                                      applied / self.robot.torque_min)))
+        if not ratio <= self.max_applied_ratio:   # NaN too: shown, never hidden
+            self.max_applied_ratio = ratio
 
     def _publish_state(self, resend=False):
         ns = self.sim.steps * self.dt_ns
-        stamp = ns_to_stamp(ns) if self.lockstep else self.get_clock().now().to_msg()
+        # real time: the wall-clock time of the simulated instant (system clock, as the ROS
+        # clock of every node without sim time)
+        stamp = ns_to_stamp(ns if self.lockstep else self.rt_origin + ns)
         meas = self.sim.measure()
         js = self.state_msg
         js.header.stamp = stamp
@@ -288,27 +333,40 @@ class PlantNode(Node):
             self._publish_state(resend=True)
 
     def _on_tick(self):
-        fresh = (self.latest_command is not None and
-                 time.monotonic() - self.latest_command[1] <= self.params['command_timeout'])
-        if fresh:
-            if self.safe_stop:
-                self.get_logger().info('commands fresh again: leaving the safe stop')
-                self.safe_stop = False
-            tau = self.latest_command[0]
-        else:
-            if not self.safe_stop:
-                self.safe_stop = True
-                self.safe_stop_count += 1
-                why = 'no command yet' if self.latest_command is None else \
-                    f'newest command older than {self.params["command_timeout"]} s'
-                self.get_logger().warning(f'safe stop engaged: {why}')
-                self.diagnostics.publish(WARN, f'safe stop: {why}', self._values(), force=True)
-            tau = safe_stop_torque(self.robot, self.sim.position, self.sim.velocity,
-                                   self.params['safe_stop_damping'], self.sim.failed)
+        """Real time: the simulated time follows the wall clock.  A late tick integrates
+        every step that is due (the same command, zero-order hold), so physics never slows
+        down with a loaded machine; beyond MAX_CATCH_UP steps the simulation slips instead
+        (counted in ``time_slips``)."""
+        now_ns = time.time_ns()
+        if self.rt_origin is None:
+            self.rt_origin = now_ns - self.sim.steps * self.dt_ns
+        due = (now_ns - self.rt_origin) // self.dt_ns - self.sim.steps
+        if due <= 0:
+            return
+        if due > 1:
+            self.missed_deadlines += 1
+        if due > MAX_CATCH_UP:
+            self.time_slips += 1
+            self.log('slip', f'{due} steps due at once (more than {MAX_CATCH_UP}): the '
+                     'simulation slips behind the wall clock', 'error')
+            self.rt_origin = now_ns - (self.sim.steps + 1) * self.dt_ns
+            due = 1
+        safe = self.safe
+        tau, event = safe.select(time.monotonic(), self.sim.position, self.sim.velocity,
+                                 self.sim.failed)
+        if event == 'engaged':
+            why = 'no command yet' if safe.received is None else (
+                f'newest command {safe.last_age * 1e3:.1f} ms old (timeout '
+                f'{safe.timeout * 1e3:g} ms), {safe.last_ticks} ticks after the last fresh one')
+            self.get_logger().warning(f'safe stop engaged: {why}')
+            self.diagnostics.publish(WARN, f'safe stop: {why}', self._values(), force=True)
+        elif event == 'released':
+            self.get_logger().info('commands fresh again: leaving the safe stop')
         wall = time.perf_counter()
         if self.first_wall is None:
             self.first_wall, self.first_step = wall, self.sim.steps
-        self._step(tau)
+        for _ in range(due):
+            self._step(tau)
         self._publish_state()
         self.last_step_wall = time.perf_counter()
 
@@ -321,9 +379,14 @@ class PlantNode(Node):
                   'applied_effort': np.round(self.sim.applied, 4).tolist(),
                   'saturated_steps': self.saturated_steps,
                   'workspace_stops': self.workspace_stops,
-                  'missed_deadlines': self.missed_deadlines,
+                  'missed_deadlines': self.missed_deadlines, 'time_slips': self.time_slips,
                   'rejected_commands': self.rejected_commands,
-                  'safe_stop': self.safe_stop, 'safe_stop_count': self.safe_stop_count}
+                  'max_applied_ratio': f'{self.max_applied_ratio:.6f}',
+                  'safe_stop': self.safe.engaged, 'safe_stop_count': self.safe.count}
+        if self.safe.last_ticks is not None:
+            values['last_safe_stop_ticks'] = self.safe.last_ticks
+            if self.safe.last_age is not None:
+                values['last_safe_stop_age_ms'] = f'{self.safe.last_age * 1e3:.3f}'
         if self.first_wall is not None and steps > self.first_step:
             # up to the last step, so a finished run (max_steps) keeps its figure
             wall = self.last_step_wall - self.first_wall
@@ -344,26 +407,21 @@ class PlantNode(Node):
         if self.lockstep and self.published_wall is not None:
             values['waiting_for_step'] = steps
             values['waiting_s'] = f'{time.perf_counter() - self.published_wall:.3f}'
-        values.update(self.drops.values())
-        return values
+        return self.input_values(values)
 
     def _report(self):
         values = self._values()
-        if self.safe_stop:
-            level, text = ERROR, 'safe stop engaged'
-        elif self.lockstep and self.params['max_steps'] and \
-                self.sim.steps >= self.params['max_steps']:
-            level, text = OK, f'finished: {self.sim.steps} steps'
-        elif self.lockstep and not self.started:
-            level, text = WARN, 'waiting for subscribers before step 0'
-        elif self.lockstep and time.perf_counter() - self.published_wall > 1.0:
-            level, text = WARN, (f'waiting for joint_command of step {self.sim.steps} '
-                                 f'(t = {self.sim.time:.3f} s) for {values["waiting_s"]} s')
-        elif self.drops.counts:
-            level, text = WARN, self.drops.last_reason
-        else:
-            level, text = OK, 'running'
-        self.diagnostics.publish(level, text, values, force=True)
+        finished = self.lockstep and self.params['max_steps'] and \
+            self.sim.steps >= self.params['max_steps']
+        waiting = self.lockstep and time.perf_counter() - self.published_wall > 1.0
+        self.publish_status(
+            values,
+            (ERROR, 'safe stop engaged') if self.safe.engaged else None,
+            (OK, f'finished: {self.sim.steps} steps') if finished else None,
+            (WARN, 'waiting for subscribers before step 0')
+            if self.lockstep and not self.started else None,
+            (WARN, f'waiting for joint_command of step {self.sim.steps} (t = '
+                   f'{self.sim.time:.3f} s) for {values["waiting_s"]} s') if waiting else None)
 
 
 def main(args=None):

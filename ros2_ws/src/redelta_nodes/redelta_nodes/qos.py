@@ -14,9 +14,13 @@
   clock, so bursts of several samples are normal and none may be dropped; transient-local
   lets a node that joins late (start order is not guaranteed) still get the samples for the
   steps to come.  Subscribers must request transient-local too (a volatile one also works).
-- Real-time mode (``lockstep: false``) uses REALTIME for the control and stream topics:
-  reliable, keep-last 1, volatile.  Only the newest sample is worth acting on; a deeper
-  queue behind a reader that cannot keep up would add its whole backlog to the latency.
+- Real-time mode (``lockstep: false``) uses REALTIME for the control topics: reliable,
+  keep-last 1, volatile.  Only the newest state (and command) is worth acting on; a deeper
+  queue behind a reader that cannot keep up would add its whole backlog to the latency.  The
+  stream topics use REALTIME_STREAM: reliable, keep-last 100, volatile: the trajectory
+  publishes ahead of time and the distributor picks, for each state, the reference of its
+  time among those it holds, so every sample is needed (the trajectory's first tick and its
+  hold publish up to lookahead + 1 at once; lookahead is at most 90).
 - EVENTS: goal, /diagnostics.  Reliable, keep-last 10, volatile.
 - MONITOR: platform_pose (ground truth for recording only).  Reliable, keep-last 1000,
   volatile: nothing controls on it, and recorders must not lose samples.
@@ -35,6 +39,7 @@ STREAM = _reliable(1000, DurabilityPolicy.TRANSIENT_LOCAL)
 EVENTS = _reliable(10)
 MONITOR = _reliable(1000)
 REALTIME = _reliable(1)
+REALTIME_STREAM = _reliable(100)
 # What a recorder should request: volatile works with both transient-local and volatile
 # writers; the depth absorbs short stalls of the recorder.
 RECORDER = _reliable(1000)
@@ -50,4 +55,4 @@ def control(lockstep):
 
 def stream(lockstep):
     """Profile of reference, joint_reference and wrench_feedforward."""
-    return STREAM if lockstep else REALTIME
+    return STREAM if lockstep else REALTIME_STREAM

@@ -35,7 +35,6 @@ from rclpy.exceptions import ParameterException
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.executors import SingleThreadedExecutor
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -43,6 +42,7 @@ from redelta_core.bags import STORAGES, BagError, BagWriter
 from redelta_nodes.bag_support import (UnknownTypeError, bag_qos, message_class,
                                        parameter_value)
 from redelta_nodes.common import init_ros
+from redelta_nodes.node_base import ControlNode
 
 EXIT_BAD_INPUT = 2
 CLOCK_TOPIC = '/clock'
@@ -59,15 +59,21 @@ class ParameterError(ValueError):
 
 
 def _clock_ns(data):
-    """Time of a serialized rosgraph_msgs/Clock: builtin_interfaces/Time (int32 sec, uint32
-    nanosec) right after the 4-byte CDR encapsulation header (byte 1: 1 little, 0 big endian)."""
-    order = '<' if data[1] == 1 else '>'
-    sec = int.from_bytes(data[4:8], 'little' if order == '<' else 'big', signed=True)
-    nanosec = int.from_bytes(data[8:12], 'little' if order == '<' else 'big')
+    """Time (ns) of a serialized rosgraph_msgs/Clock: builtin_interfaces/Time (int32 sec,
+    uint32 nanosec) right after the 4-byte CDR encapsulation header (byte 1: 1 little, 0 big
+    endian); None for bytes that hold no valid time (too short, sec < 0, nanosec >= 10^9: a
+    raw subscription gets whatever a peer sent)."""
+    if len(data) < 12:
+        return None
+    order = 'little' if data[1] == 1 else 'big'
+    sec = int.from_bytes(data[4:8], order, signed=True)
+    nanosec = int.from_bytes(data[8:12], order)
+    if sec < 0 or nanosec >= 1_000_000_000:
+        return None
     return sec * 1_000_000_000 + nanosec
 
 
-class RecorderNode(Node):
+class RecorderNode(ControlNode):
     """Raw-subscribing bag recorder (see module docstring)."""
 
     def __init__(self):
@@ -275,6 +281,11 @@ class RecorderNode(Node):
     def _clock_sample(self, data, info, sub_index):
         """One /clock sample: remember (DDS source or reception time, sim time), sorted by
         time; record it if wanted."""
+        value = _clock_ns(data)
+        if value is None:
+            self._warn_once('/clock invalid', '/clock: a sample that holds no valid time was '
+                            'ignored (and not recorded)')
+            return
         key = info.get(self._stamp_key) or 0
         self._clock_latest[sub_index] = max(self._clock_latest[sub_index], key)
         source = info.get('source_timestamp') or 0
@@ -285,7 +296,6 @@ class RecorderNode(Node):
             self._clock_seen_order.append(source)
             if len(self._clock_seen_order) > CLOCK_HISTORY:
                 self._clock_seen.discard(self._clock_seen_order.popleft())
-        value = _clock_ns(data)
         index = bisect_right(self._clock_received, key)
         self._clock_received.insert(index, key)
         self._clock_values.insert(index, value)
@@ -365,7 +375,12 @@ def main(args=None):
             # No spin timeout (it costs a timer per call); the wake timer of the node returns
             # spin_once at least every 0.25 s, so a signal is seen within that time.
             while not stop and rclpy.ok():
-                executor.spin_once()
+                try:
+                    executor.spin_once()
+                except Exception as exc:     # guarded callbacks: a last resort
+                    if not rclpy.ok():
+                        raise
+                    node.guard.record('executor', exc)
         except BaseException:
             node.settle(everything=True)
             node.bag.close()   # keep what was recorded as a complete bag, then report

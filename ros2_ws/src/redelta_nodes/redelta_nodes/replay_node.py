@@ -33,7 +33,6 @@ from rclpy.clock import Clock as RosClock, ClockType
 from rclpy.duration import Duration
 from rclpy.exceptions import ParameterException
 from rclpy.executors import SingleThreadedExecutor
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -41,6 +40,7 @@ from redelta_core.bags import BagError, BagReader, playback_schedule, released_u
 from redelta_nodes.bag_support import (UnknownTypeError, message_class, parameter_value,
                                        replay_qos)
 from redelta_nodes.common import init_ros
+from redelta_nodes.node_base import ControlNode
 
 EXIT_BAD_INPUT = 2
 CLOCK_TOPIC = '/clock'
@@ -61,7 +61,7 @@ def parse_remap(pairs):
     return table
 
 
-class ReplayNode(Node):
+class ReplayNode(ControlNode):
     """Bag replay (see module docstring)."""
 
     def __init__(self):
@@ -260,7 +260,12 @@ def main(args=None):
                 node.wait_acknowledged()
                 node.get_logger().info(f'replay finished: {node.published} messages')
                 break
-            executor.spin_once(timeout_sec=0.05)
+            try:
+                executor.spin_once(timeout_sec=0.05)
+            except Exception as exc:     # guarded callbacks: a last resort
+                if not rclpy.ok():
+                    raise
+                node.guard.record('executor', exc)
         return 0
     finally:
         if node is not None:

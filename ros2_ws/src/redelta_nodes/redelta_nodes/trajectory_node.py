@@ -7,28 +7,56 @@ continues.  Publishes ``reference`` (trajectory_msgs/MultiDOFJointTrajectory, on
 platform position, velocity, acceleration in the base frame, stamped with the time it is
 for).
 
+Start: with ``start_from_measured`` the plan starts where the platform is, from the forward
+kinematics of the first ``joint_states`` (the task's own start when the two agree within
+1 nm), so a restarted node never steps the reference; nothing is published before that.
+
 Lockstep: driven by /clock; when the clock reaches step k it publishes the references of the
 steps up to k + lookahead (the reference does not depend on the state, so running ahead
-takes the trajectory and kinematics hops out of the critical loop).  Real time: a wall-clock
-timer at ``rate`` publishes the reference for now.
+takes the trajectory and kinematics hops out of the critical loop).  A /clock equal to the
+last one is the plant re-sending while it waits: the references from that step on are
+published again, so a sample lost on the way (a reader held up for longer than the writers'
+history) cannot stall the chain.  A /clock that goes back changes nothing, one more than
+``max_clock_jump`` steps ahead is dropped, and each /clock publishes at most lookahead + 1
+references, so a hostile clock can neither run the chain far ahead nor flood it.
+
+Real time: a wall-clock timer at ``rate`` publishes the reference for lookahead periods from
+now (the distributor picks, for each measured state, the reference of that state's time), and
+the node supervises the motion: when the measured
+platform is more than ``following_error_limit`` from the reference of its own stamp, or no
+fresh joint_states came for ``state_timeout``, it holds: the reference becomes the measured
+position (latched once the platform is slower than 5 mm/s, or after 0.25 s), so a controller
+that comes back starts where the platform is.  A goal, or the ``resume`` service
+(std_srvs/Trigger: the rest of the task from the hold position), ends the hold.
 """
+
+from collections import deque
 
 import numpy as np
 from geometry_msgs.msg import PointStamped
-from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_srvs.srv import Trigger
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from redelta_core import RobotConfigError
+from redelta_core.control import StateEstimator
 from redelta_core.trajectory import MotionLimits, MotionPlan, TrajectoryError, load_task
 
 from . import qos
-from .common import OK, WARN, Diagnostics, DropCounter, ThrottledLog, executor_spec, run_node
-from .conversions import MessageError, fill_reference, make_reference, read_point, stamp_ns
+from .common import (OK, STEADY, WARN, Diagnostics, DropCounter, ThrottledLog,
+                     executor_spec, run_node)
+from .conversions import (JointStateReader, MessageError, fill_reference, make_reference,
+                          read_point, stamp_ns, stamp_problem)
+from .node_base import ControlNode, PublisherWatch
 from .parameters import (ParameterSet, Spec, StartupError, finite_vector, load_robot_parameter,
                          resolve_config)
 
 NS = 1_000_000_000
+SAME_START = 1e-9        # m: a measured start this close to the task's start is the task's
+HOLD_SPEED = 0.005       # m/s: the hold position is latched below this platform speed ...
+HOLD_LATCH_S = 0.25      # ... or after this long (a model error may keep it creeping)
+GOAL_BURST = 10.0        # goals that may come at once (max_goal_rate limits the long run)
 
 
 def parameter_specs():
@@ -43,11 +71,27 @@ def parameter_specs():
              (1.0, 10000.0), read_only=True),
         Spec('lockstep', True, 'follow /clock and run ahead (true) or publish on a wall-clock '
              'timer (false)', read_only=True),
-        Spec('lookahead', 20, 'lockstep: steps published ahead of the clock', (0, 90),
-             read_only=True),
+        Spec('lookahead', 20, 'references published this many periods ahead of their time '
+             '(lockstep: of the clock); goals take effect as late', (0, 90), read_only=True),
+        Spec('max_clock_jump', 100, 'lockstep: a /clock more than this many steps after the '
+             'last one is dropped (the plant advances it by its clock_period_steps)',
+             (1, 100000), read_only=True),
         Spec('start_position', [-0.1525, 0.0, -0.775],
              'platform start (m, base frame) when the task does not give one',
              check=finite_vector(), read_only=True),
+        Spec('start_from_measured', True, 'start the plan at the platform position measured '
+             'by the first joint_states (false: at the task start, without waiting)',
+             read_only=True),
+        Spec('following_error_limit', 0.005, 'real time: hold when the measured platform is '
+             'farther than this from its reference, m (0: never)', (0.0, 1.0)),
+        Spec('state_timeout', 0.05, 'real time: hold when no joint_states came for this long, '
+             's; older stamps are dropped', (0.001, 10.0)),
+        Spec('stamp_tolerance', 0.005, 'real time: joint_states stamped more than this (s) '
+             'in the future are dropped', (0.0, 1.0)),
+        Spec('max_loop_residual', 0.001, 'joint_states whose angles close the arm loops worse '
+             'than this (RMS, m) are dropped: no platform pose has them', (1e-9, 1.0)),
+        Spec('max_goal_rate', 50.0, 'goals per second taken at most in the long run (bursts '
+             'of up to 10 pass); more are dropped', (0.01, 10000.0)),
         Spec('use_task_limits', True, 'use the limits of the task file (else the parameters '
              'below)', read_only=True),
         Spec('max_velocity', [2.0, 2.0, 2.0], 'per-axis velocity limit, m/s (goals, tasks '
@@ -62,7 +106,7 @@ def parameter_specs():
     ]
 
 
-class TrajectoryNode(Node):
+class TrajectoryNode(ControlNode):
     def __init__(self):
         super().__init__('trajectory', namespace='delta')
         self.params = ParameterSet(self, parameter_specs(), self._on_change)
@@ -79,13 +123,14 @@ class TrajectoryNode(Node):
                 task.cycles = prm['cycles']
             if prm['use_task_limits'] and task.limits is not None:
                 limits = task.limits
+        self.task = task
+        self.limits = limits
         start = np.array(prm['start_position'])
         if task is not None:
             start = task.start if task.start is not None else task.waypoints[0]
+        self.task_start = np.asarray(start, dtype=float)
         try:
-            self.plan = MotionPlan(self.robot, limits, start, prm['reachability_margin'])
-            if task is not None:
-                self.plan.append_task(task)
+            self.plan = self._task_plan(self.task_start)
         except TrajectoryError as exc:
             raise StartupError(f'task {prm["task"]!r}: {exc}') from None
         self.goal_limits = limits
@@ -100,6 +145,7 @@ class TrajectoryNode(Node):
         self.pub = self.create_publisher(MultiDOFJointTrajectory, 'reference',
                                          qos.stream(self.lockstep))
         self.create_subscription(PointStamped, 'goal', self._on_goal, qos.EVENTS)
+        self.create_service(Trigger, 'resume', self._on_resume)
         self.origin_ns = None        # time of plan time 0
         self.next_step = 0           # lockstep: first step not yet published
         self.last_clock_step = None
@@ -107,16 +153,47 @@ class TrajectoryNode(Node):
         self.plan_time = 0.0
         self.goals_accepted = self.goals_rejected = 0
         self.last_rejection = ''
+        self.goal_tokens, self.goal_tokens_at = GOAL_BURST, 0.0
         self.finished_reported = False
+        # the measured platform: start pose and, in real time, supervision
+        self.started = not prm['start_from_measured']
+        self.state_reader = JointStateReader(self.robot.joint_names, ('position', 'velocity'))
+        self.estimator = StateEstimator(self.robot)
+        self.latest_state = None     # (stamp ns, q, qdot, steady s)
+        self.checked_stamp = None    # real time: stamp of the last state supervised
+        self.measured = None         # newest measured platform position (3,) m
+        self.hold = None             # real time: {'reason', 'position' (latched or None)}
+        self.ahead = deque(maxlen=self.lookahead + 2)   # real time: stamps published ahead
+        self.holds = 0
+        self.state_sub = None
+        self.command_sub = None      # real time: until a controller commands
+        self.command_reader = JointStateReader(self.robot.joint_names, ('effort',))
+        self.commanded = False
+        watched = {}
+        if not self.started or not self.lockstep:
+            self.state_sub = self.create_subscription(JointState, 'joint_states', self._on_state,
+                                                      qos.control(self.lockstep))
+            watched['joint_states'] = 1
         if self.lockstep:
             self.create_subscription(Clock, '/clock', self._on_clock, qos.control(self.lockstep))
+            watched['/clock'] = 1
         else:
             self.create_timer(1.0 / prm['rate'], self._on_timer)
-        from .common import STEADY
+        self.watch = PublisherWatch(self, watched, self._report)
         self.create_timer(0.5, self._report, clock=STEADY)
         self.get_logger().info(
             f'{self.task_name}: {len(self.plan.segments)} segments, {self.plan.duration:.3f} s, '
-            f'{"lockstep" if self.lockstep else "real time"} at {prm["rate"]:g} Hz')
+            f'{"lockstep" if self.lockstep else "real time"} at {prm["rate"]:g} Hz'
+            + ('; waiting for joint_states to start from the measured pose'
+               if not self.started else ''))
+
+    # ------------------------------------------------------------------ plans
+    def _task_plan(self, start, cycle=0, waypoint=0):
+        """A plan from rest at ``start`` through the task from (cycle, waypoint) on."""
+        plan = MotionPlan(self.robot, self.limits, start, self.params['reachability_margin'])
+        if self.task is not None:
+            plan.append_task(self.task, cycle, waypoint)
+        return plan
 
     def _on_change(self, changes, values):
         if {'max_velocity', 'max_acceleration', 'max_jerk'} & changes.keys():
@@ -131,11 +208,176 @@ class TrajectoryNode(Node):
             self.plan.margin = values['reachability_margin']
         return None
 
+    # ------------------------------------------------------------------ measured platform
+    def _on_state(self, msg):
+        try:
+            q, qd = self.state_reader.read(msg)
+        except MessageError as exc:
+            self.drops.drop('joint_states', str(exc))
+            return
+        ns = stamp_ns(msg.header.stamp)
+        if not self.lockstep:
+            newest = None if self.latest_state is None else self.latest_state[0]
+            reason = stamp_problem(ns, self.get_clock().now().nanoseconds, newest,
+                                   int(self.params['state_timeout'] * NS),
+                                   int(self.params['stamp_tolerance'] * NS))
+            if reason is not None:
+                self.drops.drop('joint_states', reason)
+                return
+        if not self.started:
+            self._start_from(q)
+        self.latest_state = (ns, q, qd, STEADY.now().nanoseconds)
+
+    def _platform(self, q):
+        """FK of q, or None (dropped with the reason) for angles that close no loop."""
+        result = self.robot.forward_kinematics(q, full_output=True)
+        limit = self.params['max_loop_residual']
+        if not (np.all(np.isfinite(result.position)) and float(result.rms_residual) <= limit):
+            self.drops.drop('joint_states', f'position: joint angles of no platform pose (loop '
+                            f'closure off by {float(result.rms_residual):.3g} m, more than '
+                            f'max_loop_residual = {limit} m)')
+            return None
+        return result.position
+
+    def _start_from(self, q):
+        p = self._platform(q)
+        if p is None:
+            return
+        if np.max(np.abs(p - self.task_start)) > SAME_START:
+            try:
+                self.plan = self._task_plan(p)
+            except TrajectoryError as exc:
+                self.log('start', f'cannot start from the measured pose: {exc}', 'error')
+                return
+        self.measured = p
+        self.started = True
+        self.get_logger().info(f'starting from the measured pose {np.round(p, 6).tolist()} m')
+        if not self.lockstep:
+            # the plan runs once a controller commands: until then the reference holds the
+            # measured pose, so neither a late distributor nor the plant's safe stop makes
+            # the motion run away from the platform
+            self._enter_hold('waiting for a controller on joint_command', fault=False)
+            self.hold['position'], self.hold['stale'] = p, False
+            self.command_sub = self.create_subscription(
+                JointState, 'joint_command', self._on_command, qos.control(self.lockstep))
+        if self.lockstep:
+            # the start needs one state; every further one would only cost a wake-up
+            self.destroy_subscription(self.state_sub)
+            self.state_sub = None
+            if self.last_clock_step is not None:
+                self._publish_ahead(self.last_clock_step)
+
+    def _on_command(self, msg):
+        try:
+            self.command_reader.read(msg)
+        except MessageError:
+            return
+        self.commanded = True
+
+    def _supervise(self, now_ns):
+        """Real time: enter the hold when the platform does not follow or states stopped."""
+        if self.latest_state is None:
+            return
+        stamp, q, qd, received = self.latest_state
+        stale = STEADY.now().nanoseconds - received > self.params['state_timeout'] * NS
+        if self.hold is not None:
+            self._update_hold(stale, q, qd)
+            return
+        limit = self.params['following_error_limit']
+        if not limit:
+            return
+        if stale:
+            self._enter_hold(f'no joint_states for more than {self.params["state_timeout"]} s')
+            return
+        if stamp == self.checked_stamp:
+            return
+        self.checked_stamp = stamp
+        p = self.estimator.forward_kinematics(q)
+        self.measured = p
+        plan_time = (stamp - self.origin_ns) / NS
+        reference, _, _ = self.plan.sample(plan_time)
+        error = float(np.linalg.norm(reference - p))
+        if error > limit:
+            self._enter_hold(f'following error {error * 1e3:.2f} mm > '
+                             f'{limit * 1e3:g} mm', plan_time=plan_time)
+
+    def _enter_hold(self, reason, fault=True, plan_time=None):
+        """Hold at the measured pose; ``fault``: the motion was interrupted (counted, warned;
+        a goal or the resume service goes on), else the start waiting for a controller.
+        ``plan_time``: where in the plan the platform was (default: now), which the resume
+        service goes on from."""
+        now = self.get_clock().now().nanoseconds
+        if plan_time is None:
+            plan_time = 0.0 if self.origin_ns is None else (now - self.origin_ns) / NS
+        self.hold = {'reason': reason, 'position': None, 'stale': True,
+                     'since': STEADY.now().nanoseconds,
+                     'task': self.plan.task_position(plan_time)}
+        if fault:
+            self.holds += 1
+            text = (f'holding at the measured pose: {reason}; a goal or the resume service '
+                    'goes on')
+            self.get_logger().warning(text)
+        else:
+            text = f'holding at the measured pose: {reason}'
+            self.get_logger().info(text)
+        for stamp in self.ahead:        # the references already out for the coming times
+            if stamp >= now:
+                self._publish_hold(stamp)
+        self.diagnostics.publish(WARN, text, self._values(), force=True)
+
+    def _update_hold(self, stale, q, qd):
+        """Follow the measured platform until it is slow, then keep that position; a state
+        stream that comes back after a gap (a restarted plant) is followed anew."""
+        hold = self.hold
+        if stale:
+            hold['stale'] = True
+            return
+        now = STEADY.now().nanoseconds
+        if hold['stale']:
+            hold['stale'] = False
+            hold['position'] = None
+            hold['since'] = now
+        if hold['position'] is None:
+            try:
+                state = self.estimator.estimate(q, qd)
+            except (ValueError, np.linalg.LinAlgError):
+                return
+            self.measured = state.position
+            if (float(np.linalg.norm(state.velocity)) < HOLD_SPEED
+                    or now - hold['since'] >= HOLD_LATCH_S * NS):
+                hold['position'] = state.position.copy()
+
+    def _hold_position(self):
+        return self.hold['position'] if self.hold['position'] is not None else self.measured
+
+    def _leave_hold(self, plan, now_ns, what):
+        """Play ``plan`` from where the hold references already published end."""
+        self.plan = plan
+        self.origin_ns = now_ns + self.lookahead * self.dt_ns
+        self.checked_stamp = None
+        self.hold = None
+        self.finished_reported = False
+        self.get_logger().info(f'hold ended: {what}')
+
+    # ------------------------------------------------------------------ publishing
     def _publish(self, ns):
         t = (ns - self.origin_ns) / NS
         self.plan_time = t
         p, v, a = self.plan.sample(t)
         self.pub.publish(fill_reference(self.msg, ns, p, v, a))
+
+    def _publish_ahead(self, step):
+        """Lockstep: the references up to step + lookahead, at most lookahead + 1 of them."""
+        last = min(step + self.lookahead, self.next_step + self.lookahead)
+        while self.next_step <= last:
+            self._publish(self.next_step * self.dt_ns)
+            self.next_step += 1
+        self._check_finished()
+
+    def _publish_again(self, step):
+        """Lockstep: the references already published from ``step`` on, once more."""
+        for k in range(max(step, self.next_step - self.lookahead - 1), self.next_step):
+            self._publish(k * self.dt_ns)
 
     def _on_clock(self, msg):
         now = stamp_ns(msg.clock)
@@ -143,6 +385,18 @@ class TrajectoryNode(Node):
             self.origin_ns = now
             self.next_step = now // self.dt_ns
         step = now // self.dt_ns
+        if self.last_clock_step is not None:
+            if step == self.last_clock_step:
+                if self.started:
+                    self._publish_again(step)      # the plant waits: a sample may be lost
+                    self._publish_ahead(step)
+                return
+            if step < self.last_clock_step:
+                return
+            if step - self.last_clock_step > self.params['max_clock_jump']:
+                self.drops.drop('/clock', f'clock jumped {step - self.last_clock_step} steps, '
+                                f'more than max_clock_jump = {self.params["max_clock_jump"]}')
+                return
         if self.last_clock_step is not None and step - self.last_clock_step > self.lookahead:
             # The plant then waits for references only the next /clock releases: it stalls
             # until its re-send period (clock_period_steps >= lookahead).
@@ -150,25 +404,47 @@ class TrajectoryNode(Node):
                      f'once, more than lookahead = {self.lookahead}: a lockstep plant stalls '
                      'between clocks; raise lookahead above its clock_period_steps')
         self.last_clock_step = step
-        last = step + self.lookahead
-        while self.next_step <= last:
-            self._publish(self.next_step * self.dt_ns)
-            self.next_step += 1
-        self._check_finished()
+        if self.started:
+            self._publish_ahead(step)
 
     def _on_timer(self):
+        """Real time: the reference for now + lookahead periods (the distributor looks up
+        the one for each state's time among those it holds); the first tick covers now to
+        that lead."""
+        if not self.started:
+            return
         now = self.get_clock().now().nanoseconds
-        if self.origin_ns is None:
+        lead = self.lookahead * self.dt_ns
+        first = self.origin_ns is None
+        if first:
             self.origin_ns = now
-        self._publish(now)
-        self._check_finished()
+        if self.commanded and self.command_sub is not None:
+            self.destroy_subscription(self.command_sub)
+            self.command_sub = None
+            self._leave_hold(self.plan, now, 'a controller commands')
+        self._supervise(now)
+        stamps = range(now, now + lead + 1, self.dt_ns) if first else (now + lead,)
+        for stamp in stamps:
+            self.ahead.append(stamp)
+            if self.hold is not None:
+                self._publish_hold(stamp)
+            else:
+                self._publish(stamp)
+        if self.hold is None:
+            self._check_finished()
 
+    def _publish_hold(self, stamp):
+        zero = (0.0, 0.0, 0.0)
+        self.pub.publish(fill_reference(self.msg, stamp, self._hold_position(), zero, zero))
+
+    # ------------------------------------------------------------------ goals
     def _next_plan_time(self):
         if self.origin_ns is None:
             return 0.0
         if self.lockstep:
             return (self.next_step * self.dt_ns - self.origin_ns) / NS
-        return (self.get_clock().now().nanoseconds - self.origin_ns) / NS
+        return (self.get_clock().now().nanoseconds + (self.lookahead + 1) * self.dt_ns
+                - self.origin_ns) / NS
 
     def _on_goal(self, msg):
         try:
@@ -176,8 +452,27 @@ class TrajectoryNode(Node):
         except MessageError as exc:
             self.drops.drop('goal', str(exc))
             return
+        # a token bucket: GOAL_BURST goals at once, max_goal_rate per second in the long run
+        now = STEADY.now().nanoseconds / NS
+        self.goal_tokens = min(GOAL_BURST, self.goal_tokens + (now - self.goal_tokens_at)
+                               * self.params['max_goal_rate'])
+        self.goal_tokens_at = now
+        if self.goal_tokens < 1.0:
+            self.drops.drop('goal', f'more than max_goal_rate = '
+                            f'{self.params["max_goal_rate"]:g} goals/s')
+            return
+        if not self.started:
+            self.drops.drop('goal', 'not started yet (waiting for joint_states)')
+            return
+        self.goal_tokens -= 1.0
         try:
-            seg = self.plan.retarget(self._next_plan_time(), goal)
+            if self.hold is not None:
+                plan = MotionPlan(self.robot, self.goal_limits, self._hold_position(),
+                                  self.params['reachability_margin'])
+                seg = plan.append_move(goal, 'goal')
+                self._leave_hold(plan, self.get_clock().now().nanoseconds, 'a goal')
+            else:
+                seg = self.plan.retarget(self._next_plan_time(), goal)
         except TrajectoryError as exc:
             self.goals_rejected += 1
             self.last_rejection = str(exc)
@@ -188,8 +483,33 @@ class TrajectoryNode(Node):
         self.finished_reported = False
         self.get_logger().info(f'goal {np.round(goal, 4).tolist()} accepted, arrives in '
                                f'{seg.duration:.3f} s')
+        # one diagnostic per goal: max_goal_rate bounds how many a peer can cause
         self.diagnostics.publish(OK, 'goal accepted', self._values(), force=True)
 
+    def _on_resume(self, request, response):
+        if self.hold is None:
+            response.success, response.message = False, 'not holding: nothing to resume'
+            return response
+        where = self.hold['task']
+        if where is None:
+            response.success = False
+            response.message = 'the hold interrupted no task (a goal or the end): send a goal'
+            return response
+        cycle, waypoint = where
+        if waypoint >= len(self.task.waypoints):
+            cycle, waypoint = cycle + 1, 0
+        try:
+            plan = self._task_plan(self._hold_position(), cycle, waypoint)
+        except TrajectoryError as exc:
+            response.success, response.message = False, f'cannot resume: {exc}'
+            return response
+        self._leave_hold(plan, self.get_clock().now().nanoseconds,
+                         f'resumed at cycle {cycle} waypoint {waypoint}')
+        response.success = True
+        response.message = f'resumed at cycle {cycle} waypoint {waypoint}'
+        return response
+
+    # ------------------------------------------------------------------ status
     def _cycles_done(self):
         return sum(1 for c in self.plan.cycle_ends if c <= self.plan_time)
 
@@ -198,11 +518,14 @@ class TrajectoryNode(Node):
                   'duration': f'{self.plan.duration:.6f}', 'cycles': self.cycles,
                   'cycles_completed': self._cycles_done(),
                   'finished': self.plan_time >= self.plan.duration,
+                  'started': self.started, 'holding': self.hold is not None,
+                  'holds': self.holds,
                   'goals_accepted': self.goals_accepted,
                   'goals_rejected': self.goals_rejected,
                   'last_rejection': self.last_rejection}
-        values.update(self.drops.values())
-        return values
+        if self.hold is not None:
+            values['hold_reason'] = self.hold['reason']
+        return self.input_values(values)
 
     def _check_finished(self):
         if not self.finished_reported and self.plan_time >= self.plan.duration:
@@ -210,9 +533,12 @@ class TrajectoryNode(Node):
             self.diagnostics.publish(OK, 'finished', self._values(), force=True)
 
     def _report(self):
-        done = self.plan_time >= self.plan.duration
-        self.diagnostics.publish(OK, 'finished' if done else 'running', self._values(),
-                                 force=True)
+        self.publish_status(
+            self._values(),
+            (WARN, f'holding: {self.hold["reason"]}') if self.hold is not None else None,
+            (WARN, 'waiting for joint_states to start from the measured pose')
+            if not self.started else None,
+            ok='finished' if self.plan_time >= self.plan.duration else 'running')
 
 
 def main(args=None):

@@ -1,0 +1,115 @@
+"""The plumbing that keeps a node alive on any input: the throttled logger at every severity,
+the callback guard, the stamp buffer, and a node's parameter services refusing requests
+rclpy itself cannot parse (an unknown type code raised out of the executor before)."""
+
+import inspect
+
+import numpy as np
+import pytest
+from node_support import ros_node_fixture  # noqa: F401
+from node_support import set_parameters, start_node
+from ros_support import spin_until
+
+
+def test_throttled_log_takes_every_severity_from_one_instance(ros_node):
+    """rclpy refuses a call site whose severity changes; one ThrottledLog logs them all."""
+    from redelta_nodes.common import ThrottledLog, log_at
+    log = ThrottledLog(ros_node.get_logger(), period=0.0)
+    for level in ('error', 'warning', 'info', 'debug', 'warning', 'error'):
+        log(level, f'a {level} line', level)
+    with pytest.raises(ValueError, match='level'):
+        log_at(ros_node.get_logger(), 'fatal!', 'x')
+
+
+def test_callback_guard_counts_and_keeps_the_signature():
+    from redelta_nodes.node_base import CallbackGuard
+    guard = CallbackGuard()
+    seen = []
+
+    def with_info(msg, info):
+        seen.append((msg, info))
+        raise KeyError('boom')
+
+    wrapped = guard.wrap('topic', with_info)
+    # rclpy decides from the signature whether the callback also takes the message info
+    inspect.signature(wrapped).bind(1, 2)
+    with pytest.raises(TypeError):
+        inspect.signature(wrapped).bind(1)
+    assert wrapped('m', 'i') is None
+    assert seen == [('m', 'i')] and guard.total == 1
+    assert "topic: KeyError: 'boom'" in guard.values()['last_callback_error']
+
+    def service(request, response):
+        raise RuntimeError('bad request')
+    response = object()
+    assert guard.wrap_service('srv', service)('req', response) is response
+    assert guard.counts == {'topic': 1, 'srv': 1}
+
+
+def test_stamp_buffer_floor_capacity_and_neighbours():
+    from redelta_nodes.stamp_buffer import StampBuffer
+    buf = StampBuffer(capacity=4)
+    for stamp in (30, 10, 20):
+        assert buf.put(stamp, stamp * 1.0) is None
+    assert buf.put(20, -1.0) is None and buf.get(20) == -1.0     # the newest sample wins
+    assert buf.around(25) == ((20, -1.0), (30, 30.0))
+    assert buf.around(20) == ((20, -1.0), (20, -1.0))
+    assert buf.around(5) == (None, (10, 10.0)) and buf.around(99) == ((30, 30.0), None)
+    assert buf.put(40, 40.0) is None
+    # full: a nearer stamp pushes out the farthest, a farther one is refused
+    assert buf.put(15, 15.0) is None and 40 not in buf and len(buf) == 4
+    assert 'buffered already' in buf.put(50, 50.0)
+    buf.advance(20)
+    assert buf.floor == 20 and len(buf) == 1 and buf.first() == 30
+    assert 'not after' in buf.put(20, 0.0) and 'not after' in buf.put(1, 0.0)
+    buf.advance(5)                      # never lowers the floor
+    assert buf.floor == 20
+    assert buf.pop(30) == 30.0 and buf.pop(30) is None and len(buf) == 0
+
+
+def test_stamp_buffer_stays_fast_for_a_flood_of_stamps():
+    """A flood of stamps from the past and the far future leaves the buffer bounded and the
+    stamps needed next in it (the real-time check of the cost is the benchmark's)."""
+    from redelta_nodes.stamp_buffer import StampBuffer
+    buf = StampBuffer(capacity=100)
+    rng = np.random.default_rng(0)
+    for step in range(2000):
+        buf.put(step, 'genuine')
+        for stamp in rng.integers(-10**12, 10**15, 5):
+            buf.put(int(stamp), 'hostile')
+        assert buf.get(step) == 'genuine' and len(buf) <= 100
+        buf.advance(step)
+
+
+def test_parameter_services_refuse_what_rclpy_cannot_parse(ros_node, tmp_path):
+    from rcl_interfaces.msg import Parameter, ParameterValue
+    from rcl_interfaces.srv import GetParameters, SetParameters, SetParametersAtomically
+    node = start_node('kinematics', tmp_path)
+    procs = [node]
+    try:
+        for code in (99, 255):
+            bad = Parameter(name='payload_mass', value=ParameterValue(type=code))
+            for srv in (SetParameters, SetParametersAtomically):
+                client = ros_node.create_client(srv, '/delta/kinematics/' + (
+                    'set_parameters' if srv is SetParameters else 'set_parameters_atomically'))
+                spin_until(ros_node, client.service_is_ready, 20.0, 'service', procs)
+                future = client.call_async(srv.Request(parameters=[bad, bad]))
+                spin_until(ros_node, future.done, 10.0, 'answer', procs)
+                results = future.result().results if srv is SetParameters \
+                    else [future.result().result]
+                assert results and not any(r.successful for r in results)
+                assert all('unknown parameter type' in r.reason for r in results)
+                ros_node.destroy_client(client)
+        from rclpy.parameter import Parameter as RclpyParameter
+        for name in ('', 'no_such_parameter'):
+            result = set_parameters(ros_node, '/delta/kinematics',
+                                    [RclpyParameter(name, value=1.0)], processes=procs)[0]
+            assert not result.successful
+        client = ros_node.create_client(GetParameters, '/delta/kinematics/get_parameters')
+        future = client.call_async(GetParameters.Request(names=['payload_mass']))
+        spin_until(ros_node, future.done, 10.0, 'get_parameters', procs)
+        assert future.result().values[0].double_value == 0.0
+        assert node.alive()
+    finally:
+        assert node.stop() == 0, node.output()
+    assert 'Traceback' not in node.output()
