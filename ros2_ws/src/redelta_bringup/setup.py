@@ -37,6 +37,7 @@ setup(
     entry_points={
         'console_scripts': [
             'demo = redelta_bringup.demo:main',
+            'hostile_peer = redelta_bringup.hostile_peer:main',
         ],
     },
 )

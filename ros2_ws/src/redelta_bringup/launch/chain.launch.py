@@ -55,7 +55,7 @@ def generate_launch_description():
                                                                     value_type=int),
                        'scheduled_failure_time': ParameterValue(arg['fail_time'],
                                                                 value_type=float)}),
-        node('distributor', {'robot': arg['robot'], 'lockstep': lockstep,
+        node('distributor', {'robot': arg['robot'], 'lockstep': lockstep, 'rate': rate,
                              'method': arg['method'], 'weighting': arg['weighting'],
                              **sim_time}),
         node('kinematics', {'robot': arg['robot'], 'lockstep': lockstep, **sim_time}),

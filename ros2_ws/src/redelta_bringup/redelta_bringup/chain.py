@@ -9,6 +9,7 @@ the integration tests and the chain benchmark.
 
 import os
 import signal
+from collections import deque
 import subprocess
 import time
 from dataclasses import dataclass, field, replace
@@ -16,7 +17,10 @@ from pathlib import Path
 
 import numpy as np
 
+from .hostile_peer import is_hostile
+
 NS = 1_000_000_000
+HISTORY = 20000         # diagnostic statuses kept in ChainRun.diagnostic_history
 NODES = ('plant', 'distributor', 'kinematics', 'trajectory')
 CHECK_PERIOD = 0.02     # s between the monitor's liveness and progress checks
 RECORDED = ('pose', 'reference', 'command', 'state')
@@ -61,6 +65,9 @@ def find_config_dir():
 
 
 def _value(v):
+    """A parameter value as the text of a ``-p name:=value`` override (YAML)."""
+    if isinstance(v, str) and not v:
+        return "''"            # rcl cannot parse an empty override
     if isinstance(v, bool):
         return 'true' if v else 'false'
     if isinstance(v, (list, tuple, np.ndarray)):
@@ -102,12 +109,26 @@ class NodeProcess:
         self.process = None
         self._log = None
 
-    def start(self):
-        self._log = open(self.log_path, 'w')
+    def start(self, append=False):
+        """Start the process; ``append`` keeps the log of an earlier run (a restart)."""
+        self._log = open(self.log_path, 'a' if append else 'w')
         self.process = subprocess.Popen(self.command, stdout=self._log,
                                         stderr=subprocess.STDOUT, env=self._env,
                                         cwd=self._cwd, start_new_session=True)
         return self
+
+    def kill(self):
+        """SIGKILL, as a crash: no handler runs, nothing is cleaned up; returns the code."""
+        if self.process is not None and self.process.poll() is None:
+            os.killpg(self.process.pid, signal.SIGKILL)
+            self.process.wait(5.0)
+        if self._log is not None and not self._log.closed:
+            self._log.close()
+        return None if self.process is None else self.process.returncode
+
+    def restart(self):
+        """Start the same command again (after :meth:`kill` or :meth:`stop`)."""
+        return self.start(append=True)
 
     def alive(self):
         return self.process is not None and self.process.poll() is None
@@ -129,6 +150,18 @@ class NodeProcess:
 
     def output(self):
         return self.log_path.read_text() if self.log_path.exists() else ''
+
+    def rss_bytes(self):
+        """Resident memory (bytes) of the process, from /proc (Linux); None if unreadable."""
+        if self.process is None:
+            return None
+        try:
+            for line in Path(f'/proc/{self.process.pid}/status').read_text().splitlines():
+                if line.startswith('VmRSS:'):
+                    return int(line.split()[1]) * 1024
+        except (OSError, IndexError, ValueError):
+            return None
+        return None
 
     def cpu_seconds(self):
         """CPU time (user + system, s) the process has used so far, from /proc (Linux);
@@ -164,7 +197,7 @@ def chain_specs(config, robot, task, cycles=None, method='qp', weighting='energy
                   'wait_for_subscribers': 2, 'wait_for_pose_subscribers': 1,
                   'max_steps': int(max_steps)},
         'distributor': {'robot': robot, 'method': method, 'weighting': weighting,
-                        'lockstep': lockstep,
+                        'lockstep': lockstep, 'rate': rate,
                         # joint_command: the plant and the monitor of this process
                         'wait_for_subscribers': 2 if lockstep else 0, **sim},
         'kinematics': {'robot': robot, 'lockstep': lockstep, **sim},
@@ -205,6 +238,13 @@ class ChainRun:
     recorded, ``wait_for_pose_subscribers`` only if 'pose' is).  Without 'pose', progress
     comes from the plant's diagnostics (steps, 2 Hz) and the wall times are not measured:
     use the plant's own ``real_time_factor``.
+
+    ``on_node(run, monitor_node)`` is called every CHECK_PERIOD s while recording (to inject
+    inputs, kill and restart processes: :meth:`process`, ``expected_down``); it ends the
+    recording early by setting ``stop_requested``, or keeps it going past the last step (a
+    lockstep plant then holds still) with ``keep_open``.  After the run, ``series`` holds every
+    recorded sample with its stamp (the arrays index lockstep steps), ``diagnostic_history``
+    every diagnostic status with its arrival time.
     """
 
     def __init__(self, specs, n_joints, steps, log_dir, rate=1000.0, lockstep=True,
@@ -225,9 +265,12 @@ class ChainRun:
         self.record = tuple(record)
         self.env = dict(isolate_ros_environment(dict(os.environ) if env is None else env))
         self.processes = []
+        self.expected_down = set()      # labels killed on purpose (not a failure)
+        self.stop_requested = False     # set by on_node to end the recording now
+        self.keep_open = False          # set by on_node to go on past the last step
         self.on_node = on_node
         self.joint_names = None if joint_names is None else list(joint_names)
-        size = self.steps + 1
+        size = self.steps + 1 if self.record else 0      # nothing recorded: no arrays
         self.pose = np.full((size, 3), np.nan)
         self.reference = np.full((size, 3), np.nan)
         self.command = np.full((size, self.n), np.nan)
@@ -235,6 +278,8 @@ class ChainRun:
         self.measured_q = np.full((size, self.n), np.nan)
         self.diagnostics = {}
         self.diagnostic_log = []
+        # every status with its arrival (steady s), for scenarios that look back in time
+        self.diagnostic_history = deque(maxlen=HISTORY)
         self.wall = {}
         self.cpu = {}
 
@@ -269,7 +314,10 @@ class ChainRun:
             # Progress by stamp is a lockstep notion (real-time stamps are wall-clock times).
             if self.lockstep and (self._pose_count % 50 == 1
                                   or self.last_pose_step >= self.steps - 60):
-                msg = deserialize_message(data, PoseStamped)
+                try:
+                    msg = deserialize_message(data, PoseStamped)
+                except Exception:    # no valid CDR (only a hostile peer sends such bytes)
+                    return
                 k = (msg.header.stamp.sec * NS + msg.header.stamp.nanosec) // self.dt_ns
                 self.last_pose_step = max(self.last_pose_step, k)
                 if self.last_pose_step >= self.steps and 'last_pose' not in self.wall:
@@ -284,6 +332,7 @@ class ChainRun:
                          'values': {kv.key: kv.value for kv in status.values},
                          'wall': time.monotonic()}
                 self.diagnostics[status.name] = entry
+                self.diagnostic_history.append((status.name, entry))
                 if 'pose' not in self.record and self.lockstep and \
                         status.name.endswith('/plant'):
                     # no pose stream: progress from the plant's own step count (2 Hz)
@@ -313,34 +362,58 @@ class ChainRun:
             PoseStamped, 'platform_pose', on_pose, qos.RECORDER, raw=True)
         return node
 
+    def _values_of(self, kind, msg):
+        """The recorded numbers of a message: the position (3,) of a pose or reference, the
+        effort (n,) of a command or state; None when malformed."""
+        if kind == 'pose':
+            p = msg.pose.position
+            return (p.x, p.y, p.z)
+        if kind == 'reference':
+            if not (msg.points and msg.points[0].transforms):
+                return None
+            t = msg.points[0].transforms[0].translation
+            return (t.x, t.y, t.z) if np.all(np.isfinite((t.x, t.y, t.z))) else None
+        return tuple(msg.effort) if self._valid_joints(msg) else None
+
     def _valid_joints(self, msg):
         if self.joint_names is not None and list(msg.name) != self.joint_names:
             return False
         return len(msg.effort) == self.n and np.all(np.isfinite(msg.effort))
 
     def _decode(self):
-        """Fill the per-step arrays from the raw samples (indexed by stamp / dt)."""
+        """Fill the per-step arrays from the raw samples (indexed by stamp / dt) and
+        ``series`` ({kind: [(stamp ns, values)]}, every sample in arrival order: real-time
+        stamps are wall-clock times, no step index).  Samples that are no valid CDR (a hostile
+        peer may publish any bytes) are counted in ``undecodable`` and skipped, as are the
+        messages the hostile peer marks (hostile_peer.is_hostile) and malformed ones."""
         from rclpy.serialization import deserialize_message
+        self.undecodable = 0
+        self.series = {kind: [] for kind in self.raw}
         for kind, samples in self.raw.items():
             for data in samples:
-                msg = deserialize_message(data, self.types[kind])
+                try:
+                    msg = deserialize_message(data, self.types[kind])
+                except Exception:       # rclpy raises RMWError for bytes that are no CDR
+                    self.undecodable += 1
+                    continue
+                if is_hostile(msg):
+                    continue
+                values = self._values_of(kind, msg)
+                if values is None:
+                    continue                             # a malformed sample: not recorded
+                stamp = msg.header.stamp.sec * NS + msg.header.stamp.nanosec
+                self.series[kind].append((stamp, values))
                 k = self._index(msg.header.stamp)
                 if k is None:
                     continue
                 if kind == 'pose':
-                    p = msg.pose.position
-                    self.pose[k] = (p.x, p.y, p.z)
+                    self.pose[k] = values
                 elif kind == 'reference':
-                    if msg.points and msg.points[0].transforms:
-                        t = msg.points[0].transforms[0].translation
-                        if np.all(np.isfinite((t.x, t.y, t.z))):    # else malformed: skipped
-                            self.reference[k] = (t.x, t.y, t.z)
-                elif not self._valid_joints(msg):
-                    continue                             # a malformed sample: not recorded
+                    self.reference[k] = values
                 elif kind == 'command':
-                    self.command[k] = msg.effort
+                    self.command[k] = values
                 elif k > 0:
-                    self.applied[k - 1] = msg.effort     # applied during step k-1 -> k
+                    self.applied[k - 1] = values         # applied during step k-1 -> k
                     self.measured_q[k] = msg.position
             samples.clear()
 
@@ -359,8 +432,17 @@ class ChainRun:
         self.processes = []
         return codes
 
+    def process(self, label):
+        """The NodeProcess of ``label`` (the executable name unless the spec gives one)."""
+        for proc in self.processes:
+            if proc.label == label:
+                return proc
+        raise KeyError(f'no process {label!r} (have {[p.label for p in self.processes]})')
+
     def check_alive(self):
         for proc in self.processes:
+            if proc.label in self.expected_down:
+                continue
             if not proc.alive():
                 raise RuntimeError(f'{proc.label} exited with {proc.process.returncode}:\n'
                                    f'{proc.output()[-3000:]}')
@@ -383,7 +465,7 @@ class ChainRun:
             self.wall['start'] = time.monotonic()
             pose_subscribed = False
             next_check = 0.0
-            while self.last_pose_step < self.steps:
+            while self.last_pose_step < self.steps or self.keep_open:
                 executor.spin_once(timeout_sec=0.05)
                 now = time.monotonic()
                 if now < next_check:
@@ -395,6 +477,8 @@ class ChainRun:
                     pose_subscribed = True
                 if self.on_node is not None:
                     self.on_node(self, node)
+                    if self.stop_requested:
+                        break
                 first = self.wall.get('first_pose')
                 if not self.lockstep and first is not None and \
                         now - first > self.steps * self.dt_ns / NS:

@@ -1,0 +1,255 @@
+"""Crash and restart in real time (redelta_bringup.chain): a node killed with SIGKILL mid-motion
+and started again, the others running on.
+
+- distributor: the plant's safe stop engages on its first tick after command_timeout and
+  holds the platform (drift over 2 s); the restarted distributor resumes from the measured
+  state: torques within the limits, tracking back under 0.1 mm within 0.5 s;
+- plant: the distributor reports the stale state and commands nothing, and resumes when
+  states come back;
+- trajectory: the restarted node starts from the measured pose, no step in the reference.
+
+The figures each test measured are printed (pytest -s) and written to figures.json in its
+folder.
+"""
+
+import json
+import time
+
+import numpy as np
+from conftest import CONFIG
+from ros_support import REAL_TIME_OVERRIDES, REAL_TIME_RATE
+
+from redelta_core import load_robot
+
+ROBOT_PATH = CONFIG / 'robots' / '4n-3.yaml'
+TASK = CONFIG / 'tasks' / 'pick_and_place.yaml'
+RATE = REAL_TIME_RATE
+TIMEOUT = REAL_TIME_OVERRIDES['plant']['command_timeout']
+
+
+class Scenario:
+    """ChainRun hook that runs ``steps`` [(name, condition(run, now, times) -> bool,
+    action(run))] one after the other, each condition polled until true (then its action
+    runs), with the steady time of each step in ``times``; a step that waits longer than
+    ``patience`` s fails the test."""
+
+    def __init__(self, steps, patience=20.0):
+        self.steps = list(steps)
+        self.patience = patience
+        self.times = {}
+        self.index = 0
+        self.since = None
+
+    def __call__(self, run, node):
+        now = time.monotonic()
+        run.monitor = node
+        if self.index >= len(self.steps):
+            return
+        if self.since is None:
+            self.since = now
+        name, condition, action = self.steps[self.index]
+        if condition(run, now, self.times):
+            self.times[name] = now
+            if action is not None:
+                action(run)
+            self.index += 1
+            self.since = now
+            run.stop_requested = self.done
+        elif now - self.since > self.patience:
+            raise TimeoutError(f'scenario step {name!r} not reached in {self.patience} s')
+
+    @property
+    def done(self):
+        return self.index >= len(self.steps)
+
+
+def latest_poses(run, count):
+    """The newest ``count`` genuine poses as (stamps s, positions (k, 3)), decoded now."""
+    from geometry_msgs.msg import PoseStamped
+    from rclpy.serialization import deserialize_message
+    out = []
+    for data in run.raw['pose'][-count:]:
+        msg = deserialize_message(data, PoseStamped)
+        p = msg.pose.position
+        out.append((msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9, (p.x, p.y, p.z)))
+    if len(out) < 2:
+        return None, None
+    return np.array([t for t, _ in out]), np.array([p for _, p in out])
+
+
+def moving(run, now, times, speed=0.2):
+    """A condition: the platform moves faster than ``speed`` m/s on the task.  A hold the
+    trajectory entered on its own before (a loaded machine can answer late enough) is
+    resumed, at most once a second."""
+    t, p = latest_poses(run, 3)
+    status = run.diagnostics.get('delta/trajectory', {}).get('values', {})
+    if status.get('holding') == 'True' and 'controller' not in status.get('hold_reason', '') \
+            and now - getattr(run, 'resumed_at', 0.0) > 1.0:
+        from std_srvs.srv import Trigger
+        if not hasattr(run, 'resume_client'):
+            run.resume_client = run.monitor.create_client(Trigger, '/delta/trajectory/resume')
+        if run.resume_client.service_is_ready():
+            run.resume_client.call_async(Trigger.Request())
+            run.resumed_at = now
+    return t is not None and status.get('holding') == 'False' and \
+        np.linalg.norm(p[-1] - p[0]) / max(t[-1] - t[0], 1e-9) > speed
+
+
+def after(seconds, mark):
+    """A condition: ``seconds`` after the scenario step ``mark``."""
+    return lambda run, now, times: now - times[mark] >= seconds
+
+
+def run_scenario(tmp_path, steps, seconds):
+    """The chain in real time at RATE, the scenario ``steps`` played meanwhile, for at most
+    ``seconds`` of wall time after its first pose (the run ends with the scenario)."""
+    from redelta_bringup.chain import ChainRun, chain_specs
+    robot = load_robot(ROBOT_PATH)
+    specs = chain_specs(CONFIG, str(ROBOT_PATH), str(TASK), cycles=20, lockstep=False,
+                        rate=RATE, extra=REAL_TIME_OVERRIDES)
+    scenario = Scenario(steps)
+    run = ChainRun(specs, robot.n, int(seconds * RATE), tmp_path / 'logs', rate=RATE,
+                   lockstep=False, on_node=scenario, joint_names=robot.joint_names)
+    run.run(timeout=seconds + 90.0)
+    assert scenario.done, f'the scenario stopped at step {scenario.index}'
+    run.robot, run.times = robot, dict(scenario.times)
+    run.offset = time.time() - time.monotonic()     # steady time -> system-clock stamps
+    return run
+
+
+def kill(label):
+    def action(run):
+        run.expected_down.add(label)
+        run.process(label).kill()
+    return action
+
+
+def restart(label):
+    def action(run):
+        run.commands_before_restart = len(run.raw['command'])
+        run.process(label).restart()
+        run.expected_down.discard(label)
+    return action
+
+
+def commanding_again(seconds):
+    """A condition: ``seconds`` of commands at the plant rate came since the restart (a
+    restarted node needs a moment to load its model)."""
+    return lambda run, now, times: \
+        len(run.raw['command']) - run.commands_before_restart > seconds * RATE
+
+
+def series(run, kind):
+    """(stamps s, values (k, m)) of a recorded series in stamp order, the sample that came
+    last for a stamp sent again (a node re-publishes the references it holds for)."""
+    latest = dict(run.series[kind])
+    stamps = sorted(latest)
+    return (np.array(stamps) * 1e-9, np.array([latest[s] for s in stamps]))
+
+
+def tracking_error(run):
+    """(pose stamps s, |pose - reference at the pose's stamp| m)."""
+    pose_t, pose = series(run, 'pose')
+    ref_t, ref = series(run, 'reference')
+    inside = (pose_t >= ref_t[0]) & (pose_t <= ref_t[-1])
+    pose_t, pose = pose_t[inside], pose[inside]
+    expected = np.stack([np.interp(pose_t, ref_t, ref[:, i]) for i in range(3)], axis=1)
+    return pose_t, np.linalg.norm(pose - expected, axis=1)
+
+
+def events(run, node, text, since):
+    """Diagnostic messages of ``node`` containing ``text`` that arrived after ``since``."""
+    return [entry for name, entry in run.diagnostic_history
+            if name == f'delta/{node}' and text in entry['message'] and entry['wall'] >= since]
+
+
+def report(tmp_path, figures):
+    print(json.dumps(figures, indent=2))
+    (tmp_path / 'figures.json').write_text(json.dumps(figures, indent=2))
+
+
+def check_limits(run, kind='command'):
+    _, efforts = series(run, kind)
+    assert efforts.shape[0] > 100 and np.all(np.isfinite(efforts))
+    assert np.all(np.abs(efforts) <= run.robot.torque_max + 1e-9), np.max(np.abs(efforts))
+
+
+def test_distributor_killed_and_restarted(tmp_path):
+    run = run_scenario(tmp_path, [
+        ('moving', moving, kill('distributor')),
+        ('held', after(2.6, 'moving'), restart('distributor')),
+        ('end', commanding_again(2.0), None),
+    ], seconds=30.0)
+    killed, restarted = run.times['moving'] + run.offset, run.times['held'] + run.offset
+    # the plant's safe stop: its first tick after the newest command aged past the timeout
+    stops = events(run, 'plant', 'safe stop: newest command', run.times['moving'])
+    assert stops, 'no safe stop after the distributor was killed'
+    values = stops[0]['values']
+    ticks, age = int(values['last_safe_stop_ticks']), float(values['last_safe_stop_age_ms'])
+    assert ticks == 1, values
+    pose_t, pose = series(run, 'pose')
+    # it brakes, then holds: drift over the 2 s after braking (0.5 s after the kill)
+    hold = (pose_t > killed + 0.5) & (pose_t < killed + 2.5)
+    drift = float(np.max(np.linalg.norm(pose[hold] - pose[hold][0], axis=1)))
+    at_kill = pose[np.searchsorted(pose_t, killed)]
+    braking = float(np.linalg.norm(pose[hold][0] - at_kill))
+    assert drift < 1e-3, drift
+    # the restarted distributor: torques within the limits, tracking back under 0.1 mm
+    check_limits(run)
+    commands_t, _ = series(run, 'command')
+    first = commands_t[commands_t > restarted][0]
+    t, error = tracking_error(run)
+    late = t > first + 0.5
+    assert late.sum() > 0.5 * RATE, late.sum()
+    worst_late = float(np.max(error[late]))
+    assert worst_late < 1e-4, worst_late
+    report(tmp_path, {'safe_stop_ticks_after_fresh': ticks, 'safe_stop_age_ms': age,
+                      'command_timeout_ms': TIMEOUT * 1e3, 'period_ms': 1e3 / RATE,
+                      'braking_distance_mm': braking * 1e3, 'drift_over_2s_mm': drift * 1e3,
+                      'first_command_after_restart_s': float(first - restarted),
+                      'max_tracking_error_from_0.5s_mm': worst_late * 1e3})
+
+
+def test_plant_killed_and_restarted(tmp_path):
+    run = run_scenario(tmp_path, [
+        ('moving', moving, kill('plant')),
+        ('stale', after(1.5, 'moving'), restart('plant')),
+        ('end', commanding_again(2.0), None),
+    ], seconds=30.0)
+    killed, restarted = run.times['moving'] + run.offset, run.times['stale'] + run.offset
+    assert events(run, 'distributor', 'no joint_states for more than', run.times['moving'])
+    commands_t, _ = series(run, 'command')
+    # nothing commanded while the plant was away (the commands answer states, and none came)
+    gap = (commands_t > killed + 0.1) & (commands_t < restarted)
+    assert not gap.any(), commands_t[gap][:5]
+    resumed = commands_t[commands_t > restarted]
+    assert resumed.size > RATE, resumed.size            # it commands again, at the rate
+    check_limits(run)
+    status = run.diagnostics['delta/distributor']['values']
+    assert status['state_stale'] == 'False', status
+    report(tmp_path, {'first_command_after_plant_restart_s': float(resumed[0] - restarted),
+                      'commands_after_restart': int(resumed.size)})
+
+
+def test_trajectory_killed_and_restarted(tmp_path):
+    run = run_scenario(tmp_path, [
+        ('moving', moving, kill('trajectory')),
+        ('stopped', after(1.0, 'moving'), restart('trajectory')),
+        ('end', commanding_again(2.0), None),
+    ], seconds=30.0)
+    restarted = run.times['stopped'] + run.offset
+    ref_t, ref = series(run, 'reference')
+    new = ref_t > restarted
+    assert new.sum() > RATE, new.sum()
+    first_t, first = ref_t[new][0], ref[new][0]
+    pose_t, pose = series(run, 'pose')
+    measured = pose[np.searchsorted(pose_t, first_t) - 1]
+    step = float(np.linalg.norm(first - measured))
+    assert step < 1e-4, step
+    # and the references go on smoothly: no jump between consecutive ones
+    jumps = np.linalg.norm(np.diff(ref[new], axis=0), axis=1) / np.maximum(
+        np.diff(ref_t[new]), 1e-9)
+    assert np.max(jumps) < 2.5, np.max(jumps)            # the task's 2 m/s limit
+    check_limits(run)
+    report(tmp_path, {'first_reference_to_measured_pose_mm': step * 1e3,
+                      'max_reference_speed_after_restart_m_s': float(np.max(jumps))})
