@@ -1,12 +1,13 @@
-"""The four-process node chain: real-time factor in lockstep at 1 kHz and end-to-end latency
-(reference published by the trajectory node -> command received by the plant) in real-time
-mode at 1 kHz.  Nodes are the installed executables, one process each, plus the recording
-monitor of redelta_bringup.chain in this process (as in the demo).  Lockstep runs the
-default configuration with the demo's recording monitor and with no per-step observer at
-all (REPEATS times each, interleaved: median, min, max) and, side by side, each
-tuning undone alone (/clock every 10 steps with lookahead 20, /clock every step, rclpy's
-single-threaded executor) plus a monitor that records only the pose and the reference, with
-the CPU time of every process per simulated step."""
+"""The four-process node chain: real-time factor in lockstep at 1 kHz and the state-to-command
+latency (joint_states published by the plant -> the command answering it, stamped with the
+state's stamp, received by the plant) in real-time mode at 1 kHz and 200 Hz.  Nodes are the
+installed executables, one process each, plus the recording monitor of
+redelta_bringup.chain in this process (as in the demo).  Lockstep runs the default
+configuration with the demo's recording monitor and with no per-step observer at all
+(REPEATS times each, interleaved: median, min, max) and, side by side, each tuning undone
+alone (/clock every 10 steps with lookahead 20, /clock every step, rclpy's single-threaded
+executor) plus a monitor that records only the pose and the reference, with the CPU time of
+every process per simulated step."""
 
 import tempfile
 import time
@@ -121,12 +122,13 @@ def run(output_dir):
         plant = rt.diagnostics.get('delta/plant', {}).get('values', {})
         result[f'real_time_{rate:g}hz'] = {
             'wall_s': time.monotonic() - started,
-            'latency_reference_to_plant_p50_us': _num(plant, 'command_latency_p50_us'),
-            'latency_reference_to_plant_p99_us': _num(plant, 'command_latency_p99_us'),
+            'latency_state_to_command_p50_us': _num(plant, 'command_latency_p50_us'),
+            'latency_state_to_command_p99_us': _num(plant, 'command_latency_p99_us'),
             'latency_samples': _num(plant, 'command_latency_samples'),
             'plant_steps': _num(plant, 'steps'),
             'safe_stops': _num(plant, 'safe_stop_count'),
             'workspace_stops': _num(plant, 'workspace_stops'),
+            'time_slips': _num(plant, 'time_slips'),
             'real_time_factor_plant': _num(plant, 'real_time_factor'),
         }
     result['logs'] = str(logs)

@@ -1,7 +1,8 @@
 """Run every benchmark module bench/bench_*.py and write one JSON file per module.
 
 Each module defines ``run(output_dir: pathlib.Path) -> dict`` returning its figures (medians,
-percentiles, ratios measured side by side in one run).  Usage:
+percentiles, ratios measured side by side in one run); one with ``IN_DEFAULT_RUN = False``
+(the soak) runs only when named in --only.  Usage:
     python bench/run.py --output output/bench [--only distributor capability ...]
 """
 
@@ -34,6 +35,9 @@ def main(argv=None):
         spec = importlib.util.spec_from_file_location(path.stem, path)
         module = importlib.util.module_from_spec(spec)
         spec.loader.exec_module(module)
+        if not args.only and not getattr(module, 'IN_DEFAULT_RUN', True):
+            print(f'== bench {name}: only on request (--only {name})', flush=True)
+            continue
         print(f'== bench {name}', flush=True)
         start = time.perf_counter()
         result = module.run(output)
