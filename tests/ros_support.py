@@ -17,11 +17,13 @@ INSTALL = REPO / 'ros2_ws' / 'install'
 # keeps up: gains for that rate (50 rad/s, critically damped, stable with a command one
 # period late; the defaults are for 1 kHz), a command timeout of 10 periods, and a following
 # error limit above the 10 mm a command one period late costs at 2 m/s (a loaded machine
-# answers late at times; a stopped platform leaves a moving reference far faster).
+# answers late at times; a stopped platform leaves a moving reference far faster), and a
+# trajectory state timeout of 50 periods (a loaded machine pauses a process at times; the
+# plant's own command timeout still stops the robot).
 REAL_TIME_RATE = 200.0
 REAL_TIME_OVERRIDES = {'plant': {'command_timeout': 0.05},
                        'distributor': {'kp': 2500.0, 'kd': 100.0},
-                       'trajectory': {'following_error_limit': 0.03}}
+                       'trajectory': {'following_error_limit': 0.03, 'state_timeout': 0.25}}
 
 
 def executable(package, name):

@@ -54,6 +54,22 @@ def test_waypoints_reached_at_rest(pick_and_place, robot):
     np.testing.assert_allclose(periods, periods[0], rtol=1e-12)
 
 
+def test_task_position_names_the_move_or_dwell_ahead(pick_and_place):
+    """Each segment's own (cycle, waypoint), the next waypoint during a dwell, the first
+    segment's before the start, None after the end."""
+    task = load_task(CONFIG / 'tasks' / 'pick_and_place.yaml')
+    plan = pick_and_place
+    expected = [(c, w) for c in range(task.cycles) for w in range(len(task.waypoints))]
+    moves = [s for s in plan.segments if s.trajectory is not None]
+    assert [plan.task_position(0.5 * (s.start + s.end)) for s in moves] == expected
+    for seg in plan.segments:
+        if seg.dwell and seg.end > seg.start:
+            assert plan.task_position(0.5 * (seg.start + seg.end)) == (seg.cycle,
+                                                                       seg.waypoint + 1)
+    assert plan.task_position(-0.25) == plan.task_position(0.0) == (0, 0)
+    assert plan.task_position(plan.duration + 1.0) is None
+
+
 @pytest.mark.parametrize('distance', [0.305, 0.02])
 def test_duration_matches_closed_form(robot, distance):
     """Rest-to-rest along x only: with the velocity limit reached T = D/v + v/a + a/j;

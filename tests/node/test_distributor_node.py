@@ -274,6 +274,37 @@ def test_real_time_answers_every_state_at_its_own_time(ros_node, tmp_path):
         assert proc.stop() == 0, proc.output()
 
 
+def test_real_time_reports_a_short_state_stream_starting_and_stopping(ros_node, tmp_path):
+    """Real time: states that come for 0.1 s (shorter than the 0.5 s status period) and then
+    stop are reported both ways, fresh and then stale (a check at the status period alone
+    missed both)."""
+    import time
+    from sensor_msgs.msg import JointState
+    from redelta_nodes import qos
+    pubs, proc = distributor_in(ros_node, tmp_path, 'rts', qos.stream(False),
+                                qos.control(False), ['lockstep:=false'])
+    q = ROBOT.inverse_kinematics(P_REF).tolist()
+    try:
+        spin_until(ros_node, lambda: pubs[2].get_subscription_count() > 0, 20.0,
+                   'real-time distributor subscriptions', [proc])
+        spin_until(ros_node, lambda: 'no joint_states for more than' in proc.output(), 10.0,
+                   'stale before the first state', [proc])
+        end = time.monotonic() + 0.1
+        while time.monotonic() < end:
+            state = JointState(name=list(ROBOT.joint_names), position=q,
+                               velocity=[0.0] * ROBOT.n, effort=[0.0] * ROBOT.n)
+            state.header.stamp.sec, state.header.stamp.nanosec = divmod(time.time_ns(), 10**9)
+            pubs[2].publish(state)
+            until = time.monotonic() + 0.005
+            spin_until(ros_node, lambda: time.monotonic() > until, 5.0, 'a period', [proc])
+        spin_until(ros_node, lambda: proc.output().count('no joint_states for more') == 2,
+                   5.0, 'stale after the stream stopped', [proc])
+        text = proc.output()
+        assert text.index('joint_states fresh again') < text.rindex('no joint_states for more')
+    finally:
+        assert proc.stop() == 0, proc.output()
+
+
 def test_no_command_before_its_subscribers_are_there(ros_node, tmp_path):
     """wait_for_subscribers: 2 with one joint_command reader: the command is computed but not
     sent; once a second reader is there, the plant's re-send of the same state (same stamp)

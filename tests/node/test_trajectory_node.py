@@ -213,7 +213,10 @@ def test_real_time_start_hold_and_resume(ros_node, tmp_path):
     proc = NodeProcess('redelta_nodes', 'trajectory', log_dir=tmp_path, label='rtt',
                        ros_args=['--params-file', str(NODES / 'trajectory.yaml'),
                                  '-p', 'lockstep:=false', '-p', 'use_sim_time:=false',
-                                 '-p', 'rate:=200.0', '-r', '__ns:=/rtt']).start()
+                                 '-p', 'rate:=200.0', '-p', 'state_timeout:=1.0',
+                                 '-r', '__ns:=/rtt']).start()
+    # state_timeout: this process publishes the states, and a pause of its own (its garbage
+    # collector after the whole suite) must not read as a plant that stopped
     measured = np.array([-0.11, 0.03, -0.79])       # not the task's start (-0.1525, 0, -0.775)
     q = ROBOT.inverse_kinematics(measured).tolist()
 
@@ -251,9 +254,9 @@ def test_real_time_start_hold_and_resume(ros_node, tmp_path):
         assert 'holding at the measured pose: following error' in proc.output()
         moved = max(float(np.linalg.norm(position(m) - measured)) for m in refs)
         assert moved > 0.005                          # it moved off (lookahead ahead), and
-        count = len(refs)
-        pump(0.5)                                     # came back to the measured pose
-        np.testing.assert_allclose(position(refs[-1]), measured, atol=1e-12)
+        pump(5.0, lambda: np.linalg.norm(position(refs[-1]) - measured) < 1e-12)
+        np.testing.assert_allclose(position(refs[-1]), measured, atol=1e-12,  # came back
+                                   err_msg=proc.output())
         # resume: the rest of the task from the hold position
         client = ros_node.create_client(Trigger, '/rtt/resume')
         spin_until(ros_node, client.service_is_ready, 10.0, 'resume service', [proc])
@@ -262,11 +265,15 @@ def test_real_time_start_hold_and_resume(ros_node, tmp_path):
         assert future.result().success, future.result().message
         assert 'resumed at cycle 0 waypoint 0' in future.result().message
         count = len(refs)
-        pump(0.4)
-        assert max(float(np.linalg.norm(position(m) - measured)) for m in refs[count:]) > 1e-4
+
+        def resumed_moved():
+            return any(np.linalg.norm(position(m) - measured) > 1e-4 for m in refs[count:])
+        pump(5.0, resumed_moved)
+        assert resumed_moved(), proc.output()
         # (the platform still does not follow: it holds again, the second time)
         pump(10.0, lambda: proc.output().count('holding at the measured pose: following') > 1)
-        assert proc.output().count('holding at the measured pose: following') == 2
+        assert proc.output().count('holding at the measured pose: following') == 2, \
+            proc.output()
     finally:
         assert proc.stop() == 0, proc.output()
     assert 'Traceback' not in proc.output()

@@ -232,7 +232,9 @@ class MotionPlan:
         """(cycle, waypoint) of the task still ahead at plan time ``t`` s: the move in
         progress, or the waypoint after the dwell in progress; None outside a task (a goal,
         a hold, after the end).  ``waypoint`` may equal the number of waypoints: the cycle
-        is done."""
+        is done.  Before the start (t < 0: a plan that starts ahead of the clock) the task
+        ahead is that of the first segment."""
+        t = max(t, 0.0)
         for seg in self.segments:
             if seg.start <= t < seg.end and seg.cycle is not None:
                 return (seg.cycle, seg.waypoint + 1) if seg.dwell else (seg.cycle, seg.waypoint)

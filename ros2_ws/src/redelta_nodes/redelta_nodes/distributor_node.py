@@ -194,6 +194,17 @@ class DistributorNode(ControlNode):
         self.watch = PublisherWatch(
             self, {'joint_states': 1, 'reference': 1, 'wrench_feedforward': 1}, self._report)
         self.create_timer(0.5, self._report, clock=STEADY)
+        self.stale_timer = None
+        if not self.lockstep:
+            self._watch_states(prm['state_timeout'])
+
+    def _watch_states(self, timeout):
+        """Real time: check for states that stopped twice per ``timeout`` (a slower check
+        would miss a stream that runs shorter than its period)."""
+        if self.stale_timer is not None:
+            self.destroy_timer(self.stale_timer)
+        self.stale_timer = self.create_timer(min(max(timeout / 2, 0.002), 0.25),
+                                             self._check_stale, clock=STEADY)
 
     # ------------------------------------------------------------------ parameters
     def _on_change(self, changes, values):
@@ -205,6 +216,8 @@ class DistributorNode(ControlNode):
             if n - len(set(values['disabled_actuators'])) < 3:
                 return (f'disabled_actuators: {values["disabled_actuators"]} leaves fewer '
                         f'than 3 working arms')
+        if 'state_timeout' in changes and not self.lockstep:
+            self._watch_states(values['state_timeout'])
         if 'method' in changes:
             self.distributor.set_method(values['method'])
         if 'weighting' in changes:
@@ -261,6 +274,8 @@ class DistributorNode(ControlNode):
             self.drops.drop('joint_states', reason)
             return
         self.latest_state = (ns, time.monotonic())
+        if self.stale:
+            self._check_stale()
         timeout = int(self.params['reference_timeout'] * NS)
         lead = self.params['command_lead']
         when = ns + int(lead * NS)
@@ -452,8 +467,6 @@ class DistributorNode(ControlNode):
         return self.input_values(values)
 
     def _report(self):
-        if not self.lockstep:
-            self._check_stale()
         values = self._values()
         res = self.last_result
         failed = self.detector.failed.any()
