@@ -6,11 +6,13 @@ kinematics node provides it).  Cases:
   pinv        min-norm torques
   qp          energy-weighted QP (closed-form fast path when no bound is active)
   qp_preload  QP with a preload band of +-5 % of the smallest motor (alternating signs): a
-              bound is active on every call, so every solve goes through OSQP (warm-started);
+              bound is active on every call, so every solve goes through the QP solver;
               n = 3 has no null space, so there the band is never realisable and every
               call is the two-stage best effort
   qp_overload QP with W x 4: part of the samples exceed the torque box (best effort)
   qp_with_ik  as qp but solve(p, W) computes J(p) itself (adds robot.jacobian)
+The qp cases use the default QP solver, DAQP (exact active set); each *_osqp case repeats
+the case with OSQP (qp_solver='osqp', warm-started ADMM), the alternative, side by side.
 solve_time is the wall time measured by the distributor (time.perf_counter) per call.
 """
 
@@ -55,17 +57,17 @@ def _run_case(robot, pos, wrench, jac, use_jacobian=True, **kwargs):
         for k in range(WARMUP):
             dist.solve(pos[k], wrench[k], jacobian=jac[k])
         dist.reset()
-        times, through_osqp, statuses = np.empty(len(pos)), 0, {}
+        times, through_solver, statuses = np.empty(len(pos)), 0, {}
         gc.collect()
         wall = time.perf_counter()
         for k in range(len(pos)):
             res = dist.solve(pos[k], wrench[k], jacobian=jac[k] if use_jacobian else None)
             times[k] = res.solve_time
-            through_osqp += res.solver in ('osqp', 'best_effort', 'fallback')
+            through_solver += res.solver in ('daqp', 'osqp', 'best_effort', 'fallback')
             statuses[res.status.value] = statuses.get(res.status.value, 0) + 1
         wall = time.perf_counter() - wall
         run = _percentiles(times)
-        run.update({'osqp_fraction': through_osqp / len(pos), 'status_counts': statuses,
+        run.update({'solver_fraction': through_solver / len(pos), 'status_counts': statuses,
                     'loop_wall_s': wall})
         runs.append(run)
     out = {key: float(np.median([r[key] for r in runs]))
@@ -73,7 +75,9 @@ def _run_case(robot, pos, wrench, jac, use_jacobian=True, **kwargs):
     out.update({'solves': int(len(pos)), 'repeats': REPEATS,
                 'p99_us_runs': [r['p99_us'] for r in runs],
                 'p99_us_best_run': float(min(r['p99_us'] for r in runs)),
-                'osqp_fraction': runs[0]['osqp_fraction'],
+                'solver_fraction': runs[0]['solver_fraction'],
+                'qp_solver': kwargs.get('qp_solver', 'daqp') if kwargs.get('method') == 'qp'
+                else None,
                 'status_counts': runs[0]['status_counts']})
     return out
 
@@ -92,21 +96,32 @@ def run(output_dir):
             'qp_preload': _run_case(robot, pos, wrench, jac, method='qp', preload=preload),
             'qp_overload': _run_case(robot, pos, 4.0 * wrench, jac, method='qp'),
             'qp_with_ik': _run_case(robot, pos, wrench, jac, use_jacobian=False, method='qp'),
+            'qp_osqp': _run_case(robot, pos, wrench, jac, method='qp', qp_solver='osqp'),
+            'qp_preload_osqp': _run_case(robot, pos, wrench, jac, method='qp', preload=preload,
+                                         qp_solver='osqp'),
+            'qp_overload_osqp': _run_case(robot, pos, 4.0 * wrench, jac, method='qp',
+                                          qp_solver='osqp'),
         }
         results['cases'][f'n{robot.n}_{name}'] = cases
         for case, figures in cases.items():
             print(f'{name:5s} n={robot.n} {case:12s} p50 {figures["p50_us"]:7.1f} us  p99 '
                   f'{figures["p99_us"]:7.1f} us (best run {figures["p99_us_best_run"]:7.1f})  '
-                  f'osqp {100 * figures["osqp_fraction"]:5.1f}%  {figures["status_counts"]}',
+                  f'solver {100 * figures["solver_fraction"]:5.1f}%  {figures["status_counts"]}',
                   flush=True)
     six = results['cases']['n6_6n-3']
     results['qp_p99_us_n6'] = six['qp']['p99_us']
     results['qp_preload_p99_us_n6'] = six['qp_preload']['p99_us']
     results['qp_p99_us_n6_best_run'] = six['qp']['p99_us_best_run']
     results['qp_overload_p99_us_n6'] = six['qp_overload']['p99_us']
+    qp_cases = ('qp', 'qp_preload', 'qp_overload', 'qp_with_ik')
+    results['qp_p99_us_worst_case'] = max(cases[c]['p99_us'] for cases in
+                                          results['cases'].values() for c in qp_cases)
+    results['qp_p99_us_worst_case_osqp'] = max(
+        cases[c]['p99_us'] for cases in results['cases'].values()
+        for c in ('qp_osqp', 'qp_preload_osqp', 'qp_overload_osqp'))
     if hasattr(os, 'getloadavg'):
         results['load_average_1min_at_end'] = os.getloadavg()[0]
-    results['target'] = 'qp p99 < 100 us for n = 6'
+    results['target'] = 'qp p99 <= 100 us in every case (qp_p99_us_worst_case)'
     return results
 
 

@@ -9,6 +9,7 @@ from scipy.optimize import lsq_linear
 from redelta_core import (DistributionStatus, TorqueDistributor, UnreachableError,
                           load_robot)
 from redelta_core.distribution import weighting_diagonal
+from redelta_core.qp_solvers import SOLVERS
 
 NAMES = ['3n', '4n-1', '4n-3', '4n-4', '6n-1', '6n-3']
 TOL = 1e-6
@@ -90,12 +91,13 @@ def test_energy_weighting_never_spends_more_than_pinv(robot):
     assert compared >= 5
 
 
+@pytest.mark.parametrize('solver', SOLVERS)
 @pytest.mark.parametrize('weighting', ['energy', 'capacity'])
-def test_unconstrained_qp_is_the_weighted_minimum_norm(robot, weighting):
+def test_unconstrained_qp_is_the_weighted_minimum_norm(robot, weighting, solver):
     rng = np.random.default_rng(5)
     h = weighting_diagonal(robot, weighting)
     fast = TorqueDistributor(robot, method='qp', weighting=weighting)
-    forced = TorqueDistributor(robot, method='qp', weighting=weighting)
+    forced = TorqueDistributor(robot, method='qp', weighting=weighting, qp_solver=solver)
     forced.fast_path = False
     for p in sample_points(robot, 10, 6):
         J = robot.jacobian(p)
@@ -105,19 +107,22 @@ def test_unconstrained_qp_is_the_weighted_minimum_norm(robot, weighting):
         res = fast.solve(p, W, jacobian=J)
         assert res.solver == 'closed_form'
         np.testing.assert_allclose(res.tau, expected, atol=1e-9 * np.max(robot.torque_max))
-        res_osqp = forced.solve(p, W, jacobian=J)
-        assert res_osqp.solver == 'osqp' and res_osqp.status is DistributionStatus.OK
-        np.testing.assert_allclose(res_osqp.tau, expected, atol=1e-6)
+        forced_res = forced.solve(p, W, jacobian=J)
+        assert forced_res.solver == solver and forced_res.status is DistributionStatus.OK
+        # DAQP ends on the exact (empty) active set; OSQP to its tolerances
+        atol = 1e-9 * np.max(robot.torque_max) if solver == 'daqp' else 1e-6
+        np.testing.assert_allclose(forced_res.tau, expected, atol=atol)
 
 
-def test_active_limits_give_the_qp_optimum(robot):
-    """With limits active the OSQP answer is the optimum: compared with a dense search over
-    the null space (any feasible tau with lower cost would be a counterexample)."""
+@pytest.mark.parametrize('solver', SOLVERS)
+def test_active_limits_give_the_qp_optimum(robot, solver):
+    """With limits active the solver's answer is the optimum: compared with a dense search
+    over the null space (any feasible tau with lower cost would be a counterexample)."""
     if robot.n == 3:
         pytest.skip('no null space')
     rng = np.random.default_rng(7)
     h = weighting_diagonal(robot, 'energy')
-    dist = TorqueDistributor(robot)
+    dist = TorqueDistributor(robot, qp_solver=solver)
     for p in sample_points(robot, 6, 8):
         J = robot.jacobian(p)
         W = feasible_wrench(robot, J, rng, 0.97)
@@ -132,9 +137,10 @@ def test_active_limits_give_the_qp_optimum(robot):
         assert np.all(np.einsum('kn,n,kn->k', alt[ok], h, alt[ok]) >= cost * (1 - 1e-9))
 
 
-def test_best_effort_matches_bounded_least_squares(robot):
+@pytest.mark.parametrize('solver', SOLVERS)
+def test_best_effort_matches_bounded_least_squares(robot, solver):
     rng = np.random.default_rng(9)
-    dist = TorqueDistributor(robot)
+    dist = TorqueDistributor(robot, qp_solver=solver)
     saturated = 0
     for p in sample_points(robot, 12, 10):
         J = robot.jacobian(p)
@@ -155,14 +161,15 @@ def test_best_effort_matches_bounded_least_squares(robot):
     assert saturated >= 6
 
 
-def test_best_effort_is_lexicographic(robot):
+@pytest.mark.parametrize('solver', SOLVERS)
+def test_best_effort_is_lexicographic(robot, solver):
     """Among the torques achieving the best force F*, the least weighted norm: at the optimum
     no feasible null-space move of J^T lowers tau^T H tau."""
     if robot.n == 3:
         pytest.skip('no null space')
     rng = np.random.default_rng(11)
     h = weighting_diagonal(robot, 'energy')
-    dist = TorqueDistributor(robot)
+    dist = TorqueDistributor(robot, qp_solver=solver)
     p = sample_points(robot, 1, 12)[0]
     J = robot.jacobian(p)
     res = dist.solve(p, np.array([0.0, 0.0, 3000.0]), jacobian=J)

@@ -5,7 +5,7 @@ qdot = J pdot, so F = J^T tau by virtual work; base frame, SI units).  The choic
 the redundancy (DESIGN.md, "Torque distribution"):
 
 * ``method='pinv'``: tau = J (J^T J)^-1 W, the minimum-norm solution (the classic choice).
-* ``method='qp'``: the quadratic program, solved with OSQP::
+* ``method='qp'``: the quadratic program::
 
       minimise    tau^T H tau                       H = diag(h), h > 0
       subject to  J^T tau = W
@@ -21,17 +21,18 @@ the redundancy (DESIGN.md, "Torque distribution"):
 Fast path (exact, not an approximation): when no bound is active the KKT conditions of the QP
 are solved in closed form by the weighted minimum-norm solution
 tau* = D J (J^T D J)^-1 W with D = H^-1 (disabled actuators: D_ii = 0).  If tau* satisfies every
-bound it *is* the QP optimum, so OSQP is called only when some bound is active.
+bound it *is* the QP optimum, so a QP solver (:mod:`.qp_solvers`: DAQP's exact active set by
+default, OSQP as the alternative) is called only when some bound is active.
 
 Best effort: when W cannot be realised inside the box the result is lexicographic: first the
 torques inside the box that minimise |J^T tau - W|^2 (the force achieved, F* = J^T tau, is
 unique since the objective is strictly convex in F), then, among those, the one minimising
-tau^T H tau.  Both stages are OSQP problems set up once.  A wrench beyond 1e6 times the
+tau^T H tau.  A wrench beyond 1e6 times the
 largest force the working actuators can produce, b = sum_i max_j |J_ij| max(|torque_min_i|,
 |torque_max_i|) (so |J^T tau|_inf <= b inside the limits), is first brought back along its
-own direction to that distance D = 1e6 b: OSQP, which cannot represent bounds beyond 1e30 and
-whose tolerances are relative to the data, never sees the raw number, and the result no
-longer depends on the magnitude.  The least-squares optimum at distance D pushes along W
+own direction to that distance D = 1e6 b: the solver, whose tolerances are relative to the
+data (OSQP cannot even represent bounds beyond 1e30), never sees the raw number, and the
+result no longer depends on the magnitude.  The least-squares optimum at distance D pushes along W
 within |F|_max^2 / (2 D) <= 1.5e-6 b of the most the torque box allows (the limit as the
 distance grows).  'pinv' does the same only where its minimum-norm torques would overflow:
 its saturated result depends on the direction of W alone.
@@ -48,10 +49,9 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-import osqp
-from scipy import sparse
 
 from .errors import UnreachableError
+from .qp_solvers import INFEASIBLE, SOLVERS, make_solver
 
 # Scale-free rank test of the 3x3 SPD matrix M = J^T D J: det(M) / (M_00 M_11 M_22) lies in
 # (0, 1] (Hadamard's inequality) and tends to 0 as the active arms stop spanning 3-D.
@@ -90,15 +90,6 @@ def _exponent(J):
     return math.frexp(float(np.max(np.abs(J))))[1]
 
 
-def _osqp_scale(J):
-    """The power of two that brings max |J_ij| into [0.5, 1), for the OSQP data: J^T tau = W
-    is unchanged by a common scale of J and W (a power of two adds no rounding), and OSQP's
-    fixed absolute tolerances and data checks then see the same magnitudes whatever the
-    units of J (an unscaled J of 1e-15 runs into the iteration limit, one of 1e30 is
-    rejected)."""
-    return math.ldexp(1.0, -_exponent(J))
-
-
 def _real_array(value):
     """``value`` as a float array; TypeError for complex values (numpy would silently drop the
     imaginary part) and whatever numpy raises for non-numeric ones."""
@@ -106,15 +97,6 @@ def _real_array(value):
     if np.iscomplexobj(array):
         raise TypeError('complex values')
     return np.asarray(array, dtype=float)
-
-
-_OSQP_SETTINGS = dict(eps_abs=1e-9, eps_rel=1e-9, polishing=True, polish_refine_iter=5,
-                      verbose=False, warm_starting=True, max_iter=20000,
-                      eps_prim_inf=1e-7, eps_dual_inf=1e-7)
-_SOLVED = osqp.SolverStatus.OSQP_SOLVED
-_SOLVED_INACCURATE = osqp.SolverStatus.OSQP_SOLVED_INACCURATE
-_INFEASIBLE = (osqp.SolverStatus.OSQP_PRIMAL_INFEASIBLE,
-               osqp.SolverStatus.OSQP_PRIMAL_INFEASIBLE_INACCURATE)
 
 
 class DistributionStatus(enum.Enum):
@@ -134,8 +116,8 @@ class DistributionResult:
     status: :class:`DistributionStatus`.  residual: (3,) N, J^T tau - W (NaN for invalid input).
     solve_time: s, wall time of the call (time.perf_counter).  copper_loss: W,
     sum R_i (tau_i / k_i)^2.  message: '' when OK, else the reason.
-    solver: which route produced tau: 'pinv', 'closed_form', 'osqp', 'best_effort', 'fallback'
-    or 'none' (invalid input).
+    solver: which route produced tau: 'pinv', 'closed_form', the QP solver's name ('daqp' or
+    'osqp'), 'best_effort', 'fallback' or 'none' (invalid input).
     """
 
     tau: np.ndarray
@@ -177,14 +159,12 @@ class TorqueDistributor:
     preload : None or (n,) signed N m: actuator i keeps tau_i sign(pre_i) >= |pre_i| (against
         gear backlash); 0 = no band.  qp only ('pinv' has no null space to use, it ignores it).
     disabled : indices of actuators held at exactly 0 N m (failed or switched off).
-
-    The OSQP problems are set up once in the constructor with a fixed sparsity pattern
-    (equality rows J^T with all 3n entries structurally nonzero, then identity rows for the
-    box); each call only updates the numbers and solves warm-started.
+    qp_solver : 'daqp' (exact active set, the default) or 'osqp' (:mod:`.qp_solvers`), for
+        the calls where a bound is active.
     """
 
     def __init__(self, robot, method='qp', weighting='energy', rate_limit=None, preload=None,
-                 disabled=()):
+                 disabled=(), qp_solver='daqp'):
         self.robot = robot
         n = self.n = robot.n
         self.torque_min = np.array(robot.torque_min, dtype=float)
@@ -209,36 +189,13 @@ class TorqueDistributor:
         self._pre_hi = np.where(pre < 0.0, pre, np.inf)
         self._tau_prev = None
 
-        # --- OSQP main QP: x = tau; A = [J^T; I_n] stored column by column (tau_j: rows
-        # 0, 1, 2 = J[j, :], row 3 + j = 1), so Ax is the (n, 4) buffer below, flattened.
-        self._ax = np.ones((n, 4))
-        self._ax[:, :3] = 1.0
-        indices = np.column_stack([np.tile([0, 1, 2], (n, 1)), 3 + np.arange(n)]).ravel()
-        a_main = sparse.csc_matrix((self._ax.ravel().copy(), indices, 4 * np.arange(n + 1)),
-                                   shape=(n + 3, n))
-        self._lower = np.zeros(n + 3)
-        self._upper = np.zeros(n + 3)
-        self._h = np.ones(n)
-        p_main = sparse.csc_matrix((self._h.copy(), np.arange(n), np.arange(n + 1)),
-                                   shape=(n, n))
-        self._qp = osqp.OSQP()
-        self._qp.setup(p_main, np.zeros(n), a_main, -np.ones(n + 3), np.ones(n + 3),
-                       **_OSQP_SETTINGS)
-        # --- OSQP best-effort stage 1: x = (tau, s), min |s|^2 s.t. J^T tau - s = W, box.
-        self._ax_lsq = np.ones(4 * n + 3)
-        self._ax_lsq[4 * n:] = -1.0
-        idx_lsq = np.concatenate([indices, [0, 1, 2]])
-        ptr_lsq = np.concatenate([4 * np.arange(n + 1), 4 * n + np.arange(1, 4)])
-        a_lsq = sparse.csc_matrix((self._ax_lsq.copy(), idx_lsq, ptr_lsq), shape=(n + 3, n + 3))
-        p_lsq = sparse.csc_matrix((np.ones(3), np.arange(n, n + 3),
-                                   np.concatenate([np.zeros(n + 1, dtype=int), [1, 2, 3]])),
-                                  shape=(n + 3, n + 3))
-        self._lsq = osqp.OSQP()
-        self._lsq.setup(p_lsq, np.zeros(n + 3), a_lsq, -np.ones(n + 3), np.ones(n + 3),
-                        **_OSQP_SETTINGS)
+        if qp_solver not in SOLVERS:
+            raise ValueError(f"qp_solver: expected one of {list(SOLVERS)}, got {qp_solver!r}")
+        self.qp_solver = qp_solver
+        self._solver = make_solver(qp_solver, n, np.ones(n))
 
         #: Use the exact closed form when no bound is active (True); False sends every qp
-        #: solve through OSQP (for tests and benchmarks of the solver itself).
+        #: solve through the QP solver (for tests and benchmarks of the solver itself).
         self.fast_path = True
         self._active = np.ones(n, dtype=bool)
         self.method = None
@@ -257,11 +214,11 @@ class TorqueDistributor:
     def set_weighting(self, weighting):
         """Change H ('energy', 'capacity' or (n,) diagonal); updates P of the QP once."""
         h = weighting_diagonal(self.robot, weighting)
-        # The argmin is invariant to a positive scale of H; normalising keeps OSQP's scaling
-        # well conditioned whatever the units of an explicit diagonal.
+        # The argmin is invariant to a positive scale of H; normalising keeps the solver's
+        # tolerances meaningful whatever the units of an explicit diagonal.
         self._h = h / np.max(h)
         self._hinv = 1.0 / self._h
-        self._qp.update(Px=self._h.copy())
+        self._solver.set_weights(self._h)
         self.weighting = weighting if isinstance(weighting, str) else h
         self._update_masks()
 
@@ -301,10 +258,9 @@ class TorqueDistributor:
         return bound, (wrench / peak) * (_FAR * bound)      # in this order: no underflow
 
     def reset(self):
-        """Forget tau_prev (rate limit) and the OSQP warm start."""
+        """Forget tau_prev (rate limit) and the solver's warm start."""
         self._tau_prev = None
-        self._qp.warm_start(x=np.zeros(self.n), y=np.zeros(self.n + 3))
-        self._lsq.warm_start(x=np.zeros(self.n + 3), y=np.zeros(self.n + 3))
+        self._solver.reset()
 
     @property
     def tau_prev(self):
@@ -511,14 +467,14 @@ class TorqueDistributor:
                             f'preload band this step')
         if not rank_ok:
             messages.append(self._rank_message())
-        solver = 'osqp'
+        solver = self._solver.name
         tau = None
         bound, target = self._force_bound(J, wrench)
         # Beyond the bound W cannot be realised: straight to the best effort.
         if rank_ok and float(np.max(np.abs(wrench))) <= bound:
-            tau, osqp_status = self._osqp_main(J, wrench, lb, ub)
-            if tau is None and osqp_status not in _INFEASIBLE:
-                messages.append(f'OSQP returned {osqp_status.name}')
+            tau, qp_status = self._main(J, wrench, lb, ub)
+            if tau is None and qp_status != INFEASIBLE:
+                messages.append(f'{solver} returned {qp_status}')
         if tau is None:
             solver = 'best_effort'
             tau, problem = self._best_effort(J, target, lb, ub)
@@ -540,8 +496,8 @@ class TorqueDistributor:
 
     def _refine(self, J, wrench, tau, lb, ub):
         """Newton step on J^T tau = W over the actuators strictly inside their bounds
-        (active set from OSQP kept): removes the ~1e-9 ADMM residual; kept only if it stays
-        inside the box and helps."""
+        (the solver's active set kept): removes a residual such as OSQP's ~1e-9; kept only
+        if it stays inside the box and helps."""
         free = (tau > lb + 1e-9) & (tau < ub - 1e-9)
         r = wrench - J.T @ tau
         delta = self._closed_form(J, r, np.where(free, self._d_qp, 0.0))
@@ -553,20 +509,12 @@ class TorqueDistributor:
                 return candidate
         return tau
 
-    def _osqp_main(self, J, wrench, lb, ub):
-        """Solve the QP with OSQP; (tau, status), tau None unless solved to the tolerance."""
-        scale = _osqp_scale(J)
-        self._ax[:, :3] = J * scale
-        self._lower[:3] = wrench * scale
-        self._upper[:3] = wrench * scale
-        self._lower[3:] = lb
-        self._upper[3:] = ub
-        self._qp.update(Ax=self._ax.ravel(), l=self._lower, u=self._upper)
-        result = self._qp.solve(raise_error=False)
-        status = osqp.SolverStatus(result.info.status_val)
-        if status not in (_SOLVED, _SOLVED_INACCURATE) or not np.all(np.isfinite(result.x)):
+    def _main(self, J, wrench, lb, ub):
+        """The main QP; (tau, status), tau None unless solved to the tolerance."""
+        tau, status = self._solver.solve(J, wrench, lb, ub)
+        if tau is None:
             return None, status
-        tau = np.clip(result.x, lb, ub)
+        tau = np.clip(tau, lb, ub)
         if np.max(np.abs(J.T @ tau - wrench)) > 1e-10 * (1.0 + np.max(np.abs(wrench))):
             tau = self._refine(J, wrench, tau, lb, ub)
         if np.max(np.abs(J.T @ tau - wrench)) > _tolerance(wrench):
@@ -575,26 +523,17 @@ class TorqueDistributor:
 
     def _best_effort(self, J, wrench, lb, ub):
         """Lexicographic best effort inside [lb, ub]; (tau, problem or '')."""
-        n = self.n
-        scale = _osqp_scale(J)
-        self._ax_lsq[:4 * n].reshape(n, 4)[:, :3] = J * scale
-        self._ax_lsq[:4 * n].reshape(n, 4)[:, 3] = 1.0
-        lower = np.concatenate([wrench * scale, lb])
-        upper = np.concatenate([wrench * scale, ub])
-        self._lsq.update(Ax=self._ax_lsq, l=lower, u=upper)
-        result = self._lsq.solve(raise_error=False)
-        status = osqp.SolverStatus(result.info.status_val)
-        if status not in (_SOLVED, _SOLVED_INACCURATE) or not np.all(np.isfinite(result.x)):
+        stage1, status = self._solver.least_squares(J, wrench, lb, ub)
+        if stage1 is None:
             # Last resort, still inside the box: the closest box point to the min-norm
             # solution.
             guess = np.linalg.pinv((J * self._d_pinv[:, None]).T, rcond=1e-10) @ wrench
             guess = np.where(np.isfinite(guess), guess, 0.0)
-            return np.clip(guess, lb, ub), f'best-effort OSQP returned {status.name}'
-        stage1 = np.clip(result.x[:n], lb, ub)
+            return np.clip(guess, lb, ub), f'best-effort {self._solver.name} returned {status}'
+        stage1 = np.clip(stage1, lb, ub)
         # Stage 2: among the torques that achieve F* = J^T tau_1 (exactly feasible: tau_1 is
         # in the box), the one with the least tau^T H tau.
-        achieved = J.T @ stage1
-        tau, _ = self._osqp_main(J, achieved, lb, ub)
+        tau, _ = self._main(J, J.T @ stage1, lb, ub)
         if tau is None:
             return stage1, ''
         return tau, ''
