@@ -422,3 +422,43 @@ def test_bad_constructor_arguments():
         TorqueDistributor(robot, preload=[1.0, 2.0])
     with pytest.raises(ValueError, match='method'):
         TorqueDistributor(robot, method='lp')
+
+
+def test_narrow_rate_windows_give_the_exact_optimum_for_one_null_dimension():
+    """n = 4: the torques realising W are tau(t) = tau_0 + t z (z spans the null space of
+    J^T), so the QP is min over t of a parabola on the interval the box leaves: its vertex,
+    clipped.  Against that closed form, on rate windows of 0.5-5 N m around random previous
+    torques, DAQP is exact to rounding (OSQP's worst case is printed for comparison)."""
+    robot = load_robot(ROBOTS / '4n-3.yaml')
+    rng = np.random.default_rng(21)
+    h = weighting_diagonal(robot, 'energy')
+    grid = robot.workspace_grid(spacing=0.08, margin=0.15)
+    worst = {solver: 0.0 for solver in SOLVERS}
+    checked = 0
+    for _ in range(200):
+        p = grid[rng.integers(grid.shape[0])]
+        J = robot.jacobian(p)
+        rate = rng.uniform(0.5, 5.0)
+        prev = rng.uniform(robot.torque_min, robot.torque_max) * 0.8
+        lb = np.maximum(robot.torque_min, prev - rate)
+        ub = np.minimum(robot.torque_max, prev + rate)
+        W = J.T @ rng.uniform(lb, ub)                  # realisable inside the window
+        z = np.linalg.svd(J.T)[2][3]
+        tau0 = np.linalg.lstsq(J.T, W, rcond=None)[0]
+        with np.errstate(divide='ignore'):
+            ends = np.stack([(lb - tau0) / z, (ub - tau0) / z])
+        t_lo, t_hi = np.max(np.min(ends, axis=0)), np.min(np.max(ends, axis=0))
+        vertex = -(h * tau0) @ z / ((h * z) @ z)
+        exact = tau0 + np.clip(vertex, t_lo, t_hi) * z
+        if t_hi - t_lo < 1e-9:                         # a single point: nothing to choose
+            continue
+        checked += 1
+        for solver in SOLVERS:
+            dist = TorqueDistributor(robot, rate_limit=rate, qp_solver=solver)
+            dist._tau_prev = prev.copy()      # the previous step's torques
+            res = dist.solve(p, W, jacobian=J)
+            assert res.status is DistributionStatus.OK, res.message
+            worst[solver] = max(worst[solver], float(np.max(np.abs(res.tau - exact))))
+    assert checked >= 100, checked
+    assert worst['daqp'] < 1e-9, worst
+    print(f'worst |tau - exact| over {checked} windows: {worst}')
