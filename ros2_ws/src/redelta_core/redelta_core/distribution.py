@@ -27,15 +27,15 @@ default, OSQP as the alternative) is called only when some bound is active.
 Best effort: when W cannot be realised inside the box the result is lexicographic: first the
 torques inside the box that minimise |J^T tau - W|^2 (the force achieved, F* = J^T tau, is
 unique since the objective is strictly convex in F), then, among those, the one minimising
-tau^T H tau.  A wrench beyond 1e6 times the
-largest force the working actuators can produce, b = sum_i max_j |J_ij| max(|torque_min_i|,
-|torque_max_i|) (so |J^T tau|_inf <= b inside the limits), is first brought back along its
-own direction to that distance D = 1e6 b: the solver, whose tolerances are relative to the
-data (OSQP cannot even represent bounds beyond 1e30), never sees the raw number, and the
-result no longer depends on the magnitude.  The least-squares optimum at distance D pushes along W
-within |F|_max^2 / (2 D) <= 1.5e-6 b of the most the torque box allows (the limit as the
-distance grows).  'pinv' does the same only where its minimum-norm torques would overflow:
-its saturated result depends on the direction of W alone.
+tau^T H tau.  A wrench beyond 1e6 times the largest force the working actuators can produce,
+b = sum_i max_j |J_ij| max(|torque_min_i|, |torque_max_i|) (so |J^T tau|_inf <= b inside the
+limits), is first brought back along its own direction to that distance D = 1e6 b: the
+solver, whose tolerances are relative to the data (OSQP cannot even represent bounds beyond
+1e30), never sees the raw number, and the result no longer depends on the magnitude.  The
+least-squares optimum at distance D pushes along W within |F|_max^2 / (2 D) <= 1.5e-6 b of
+the most the torque box allows (the limit as the distance grows).  'pinv' does the same only
+where its minimum-norm torques would overflow: its saturated result depends on the direction
+of W alone.
 
 Never raises inside :meth:`TorqueDistributor.solve` for bad numbers: the returned torques are
 always finite and inside [torque_min, torque_max] (disabled actuators exactly 0), and the
@@ -51,7 +51,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import UnreachableError
-from .qp_solvers import INFEASIBLE, SOLVERS, make_solver
+from .qp_solvers import INFEASIBLE, SOLVERS, make_solver, power_of_two_scaled
 
 # Scale-free rank test of the 3x3 SPD matrix M = J^T D J: det(M) / (M_00 M_11 M_22) lies in
 # (0, 1] (Hadamard's inequality) and tends to 0 as the active arms stop spanning 3-D.
@@ -83,11 +83,6 @@ def _adjugate(gram):
     if not det > threshold >= sys.float_info.min:
         return None
     return det, (co_a, co_b, co_c, a * i - c * c, b * c - a * f, a * e - b * b)
-
-
-def _exponent(J):
-    """e with max |J_ij| in [2^(e - 1), 2^e) (0 for J = 0)."""
-    return math.frexp(float(np.max(np.abs(J))))[1]
 
 
 def _real_array(value):
@@ -370,9 +365,7 @@ class TorqueDistributor:
             if not (math.isfinite(x[0]) and math.isfinite(x[1]) and math.isfinite(x[2])):
                 return np.full(self.n, np.nan)      # overflow: W far beyond what J balances
             return jd @ x
-        exponent = _exponent(J)
-        with np.errstate(over='ignore'):
-            J, wrench = np.ldexp(J, -exponent), np.ldexp(wrench, -exponent)
+        J, wrench = power_of_two_scaled(J, wrench)
         working = J[d > 0.0]
         if working.shape[0] < 3 or _adjugate((working.T @ working).tolist()) is None:
             return None

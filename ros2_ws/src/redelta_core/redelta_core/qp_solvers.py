@@ -52,11 +52,15 @@ _OSQP_INFEASIBLE = (osqp.SolverStatus.OSQP_PRIMAL_INFEASIBLE,
 SOLVERS = ('daqp', 'osqp')
 
 
-def power_of_two_scale(J):
-    """The power of two that brings max |J_ij| into [0.5, 1) (1 for J = 0): J^T tau = W is
-    unchanged by a common scale of J and W, a power of two adds no rounding, and a solver's
-    absolute tolerances then see the same magnitudes whatever the units of J."""
-    return math.ldexp(1.0, -math.frexp(float(np.max(np.abs(J))))[1])
+def power_of_two_scaled(J, *arrays):
+    """(J, *arrays), each times the power of two 2^-e that brings max |J_ij| into [0.5, 1)
+    (e = 0 for J = 0).  J^T tau = W is unchanged by a common scale of J and W, a power of two
+    adds no rounding, and a solver's absolute tolerances then see the same magnitudes whatever
+    the units of J.  Scaled by exponent (np.ldexp), not by multiplying with 2^-e, which itself
+    overflows for a J below 2^-1023; an entry beyond the float range becomes inf."""
+    exponent = math.frexp(float(np.max(np.abs(J))))[1]
+    with np.errstate(over='ignore'):
+        return tuple(np.ldexp(a, -exponent) for a in (J,) + arrays)
 
 
 def make_solver(name, n, h):
@@ -90,19 +94,19 @@ class DaqpSolver:
         """Nothing is carried from one call to the next."""
 
     def solve(self, J, wrench, lb, ub):
-        n, scale = self.n, power_of_two_scale(J)
+        n = self.n
+        J, wrench = power_of_two_scaled(J, wrench)
         self._upper[:n], self._lower[:n] = ub, lb
-        self._upper[n:] = self._lower[n:] = wrench * scale
-        x, _, flag, _ = daqp.solve(self._hessian, self._zero, np.ascontiguousarray(J.T * scale),
+        self._upper[n:] = self._lower[n:] = wrench
+        x, _, flag, _ = daqp.solve(self._hessian, self._zero, np.ascontiguousarray(J.T),
                                    self._upper, self._lower, self._sense_main,
                                    **_DAQP_SETTINGS)
         status = _DAQP_EXIT.get(flag, f'exit_{flag}')
         return (np.array(x) if status == SOLVED else None), status
 
     def least_squares(self, J, wrench, lb, ub):
-        scale = power_of_two_scale(J)
-        Js = J * scale
-        x, _, flag, _ = daqp.solve(Js @ Js.T, -(Js @ (wrench * scale)), self._no_rows,
+        J, wrench = power_of_two_scaled(J, wrench)
+        x, _, flag, _ = daqp.solve(J @ J.T, -(J @ wrench), self._no_rows,
                                    np.array(ub, dtype=float), np.array(lb, dtype=float),
                                    self._sense_box, **_DAQP_PROXIMAL)
         status = _DAQP_EXIT.get(flag, f'exit_{flag}')
@@ -158,20 +162,20 @@ class OsqpSolver:
         return None, INFEASIBLE if status in _OSQP_INFEASIBLE else status.name
 
     def solve(self, J, wrench, lb, ub):
-        scale = power_of_two_scale(J)
-        self._ax[:, :3] = J * scale
-        self._lower[:3] = self._upper[:3] = wrench * scale
+        J, wrench = power_of_two_scaled(J, wrench)
+        self._ax[:, :3] = J
+        self._lower[:3] = self._upper[:3] = wrench
         self._lower[3:], self._upper[3:] = lb, ub
         self._qp.update(Ax=self._ax.ravel(), l=self._lower, u=self._upper)
         return self._result(self._qp.solve(raise_error=False), self.n)
 
     def least_squares(self, J, wrench, lb, ub):
         n = self.n
-        scale = power_of_two_scale(J)
+        J, wrench = power_of_two_scaled(J, wrench)
         columns = self._ax_lsq[:4 * n].reshape(n, 4)
-        columns[:, :3] = J * scale
+        columns[:, :3] = J
         columns[:, 3] = 1.0
-        lower = np.concatenate([wrench * scale, lb])
-        upper = np.concatenate([wrench * scale, ub])
+        lower = np.concatenate([wrench, lb])
+        upper = np.concatenate([wrench, ub])
         self._lsq.update(Ax=self._ax_lsq, l=lower, u=upper)
         return self._result(self._lsq.solve(raise_error=False), n)
