@@ -20,8 +20,12 @@ def nodes(ros_node, tmp_path_factory):
     procs = [plant, distributor]
     wait_for_publishers(ros_node, 'joint_states', 1, 20.0, procs)
     wait_for_publishers(ros_node, 'joint_command', 1, 20.0, procs)
-    yield {'plant': plant, 'distributor': distributor, 'procs': procs,
-           'diags': DiagnosticsCollector(ros_node)}
+    diags = DiagnosticsCollector(ros_node)
+    # the detection time counts from a node that is up: both have reported (their start,
+    # imports and model loading, can take a loaded machine's CPU for longer than a second)
+    spin_until(ros_node, lambda: diags.latest('plant') and diags.latest('distributor'), 20.0,
+               'the first status of both nodes', procs)
+    yield {'plant': plant, 'distributor': distributor, 'procs': procs, 'diags': diags}
     for proc in procs:
         assert proc.stop() == 0, proc.output()
 

@@ -28,20 +28,35 @@ def ns_to_stamp(ns, out=None):
     return out
 
 
-def stamp_problem(ns, now_ns, newest_ns, max_age_ns, max_ahead_ns):
+def stamp_problem(ns, now_ns, newest_ns, max_age_ns, max_ahead_ns, age_name=None,
+                  ahead_name=None):
     """Why a real-time stamp ``ns`` (int ns, the sender's clock) cannot be taken at ``now_ns``
     (this node's clock), or None.  Taken: not older than ``max_age_ns``, at most
     ``max_ahead_ns`` in the future (clock offsets between hosts, scheduling), and after
-    ``newest_ns``, the newest stamp taken so far (None: nothing yet)."""
+    ``newest_ns``, the newest stamp taken so far (None: nothing yet).  ``age_name`` and
+    ``ahead_name``: the parameters that set the two limits, named in the reason."""
     if ns > now_ns + max_ahead_ns:
-        return f'header.stamp: {(ns - now_ns) * 1e-9:.6f} s in the future'
+        limit = '' if ahead_name is None else \
+            f' (more than {ahead_name} = {max_ahead_ns * 1e-9:g} s)'
+        return f'header.stamp: {(ns - now_ns) * 1e-9:.6f} s in the future{limit}'
     if now_ns - ns > max_age_ns:
+        name = '' if age_name is None else f'{age_name} = '
         return f'header.stamp: {(now_ns - ns) * 1e-9:.6f} s old (more than ' \
-               f'{max_age_ns * 1e-9:g} s)'
+               f'{name}{max_age_ns * 1e-9:g} s)'
     if newest_ns is not None and ns <= newest_ns:
         return (f'header.stamp: {"the same as" if ns == newest_ns else "older than"} the '
                 f'newest one taken ({(newest_ns - ns) * 1e-9:.6f} s)')
     return None
+
+
+def loop_residual_problem(residual, limit, position_finite=True):
+    """Why joint angles whose arm loops close with the RMS residual ``residual`` (m) admit no
+    platform pose, or None: the residual is above ``limit`` (the max_loop_residual parameter)
+    or not a number, or their forward kinematics gave no finite position."""
+    if position_finite and residual <= limit:
+        return None
+    return (f'position: joint angles of no platform pose (loop closure off by {residual:.3g} '
+            f'm, more than max_loop_residual = {limit} m)')
 
 
 def brief(items, count=6, length=40):

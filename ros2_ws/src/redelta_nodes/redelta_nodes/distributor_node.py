@@ -53,8 +53,8 @@ from redelta_core.distribution import DistributionStatus, TorqueDistributor
 from . import qos
 from .common import (ERROR, STEADY, WARN, Diagnostics, DropCounter, ThrottledLog,
                      executor_spec, run_node)
-from .conversions import (JointStateReader, MessageError, read_reference, read_wrench, stamp_ns,
-                          stamp_problem)
+from .conversions import (JointStateReader, MessageError, loop_residual_problem,
+                          read_reference, read_wrench, stamp_ns, stamp_problem)
 from .node_base import ControlNode, PublisherWatch
 from .parameters import ParameterSet, Spec, StartupError, load_robot_parameter, one_of
 from .stamp_buffer import StampBuffer
@@ -295,16 +295,13 @@ class DistributorNode(ControlNode):
     def _real_time_input(self, topic, ns):
         """Whether a real-time reference or feedforward stamped ``ns`` can be taken: not older
         than reference_timeout, not more than max_lead ahead (they come ahead of their time)."""
-        now = time.time_ns()
-        if ns < now - self.params['reference_timeout'] * NS:
-            self.drops.drop(topic, f'header.stamp: {(now - ns) * 1e-9:.6f} s old (more than '
-                            f'reference_timeout = {self.params["reference_timeout"]} s)')
-            return False
-        if ns > now + self.params['max_lead'] * NS:
-            self.drops.drop(topic, f'header.stamp: {(ns - now) * 1e-9:.6f} s ahead (more than '
-                            f'max_lead = {self.params["max_lead"]} s)')
-            return False
-        return True
+        reason = stamp_problem(ns, time.time_ns(), None,
+                               int(self.params['reference_timeout'] * NS),
+                               int(self.params['max_lead'] * NS), 'reference_timeout',
+                               'max_lead')
+        if reason is not None:
+            self.drops.drop(topic, reason)
+        return reason is None
 
     def _on_reference(self, msg):
         try:
@@ -398,10 +395,9 @@ class DistributorNode(ControlNode):
         except (ValueError, np.linalg.LinAlgError) as exc:
             self.drops.drop('joint_states', f'state estimate failed: {exc}')
             return False
-        if not state.residual <= self.params['max_loop_residual']:
-            self.drops.drop('joint_states', f'position: joint angles of no platform pose (loop '
-                            f'closure off by {state.residual:.3g} m, more than '
-                            f'max_loop_residual = {self.params["max_loop_residual"]} m)')
+        reason = loop_residual_problem(state.residual, self.params['max_loop_residual'])
+        if reason is not None:
+            self.drops.drop('joint_states', reason)
             return False
         if lead:
             state.position = state.position + lead * state.velocity

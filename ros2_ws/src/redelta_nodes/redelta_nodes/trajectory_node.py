@@ -46,8 +46,9 @@ from redelta_core.trajectory import MotionLimits, MotionPlan, TrajectoryError, l
 from . import qos
 from .common import (OK, STEADY, WARN, Diagnostics, DropCounter, ThrottledLog,
                      executor_spec, run_node)
-from .conversions import (JointStateReader, MessageError, fill_reference, make_reference,
-                          read_point, stamp_ns, stamp_problem)
+from .conversions import (JointStateReader, MessageError, fill_reference,
+                          loop_residual_problem, make_reference, read_point, stamp_ns,
+                          stamp_problem)
 from .node_base import ControlNode, PublisherWatch
 from .parameters import (ParameterSet, Spec, StartupError, finite_vector, load_robot_parameter,
                          resolve_config)
@@ -231,11 +232,11 @@ class TrajectoryNode(ControlNode):
     def _platform(self, q):
         """FK of q, or None (dropped with the reason) for angles that close no loop."""
         result = self.robot.forward_kinematics(q, full_output=True)
-        limit = self.params['max_loop_residual']
-        if not (np.all(np.isfinite(result.position)) and float(result.rms_residual) <= limit):
-            self.drops.drop('joint_states', f'position: joint angles of no platform pose (loop '
-                            f'closure off by {float(result.rms_residual):.3g} m, more than '
-                            f'max_loop_residual = {limit} m)')
+        reason = loop_residual_problem(float(result.rms_residual),
+                                       self.params['max_loop_residual'],
+                                       bool(np.all(np.isfinite(result.position))))
+        if reason is not None:
+            self.drops.drop('joint_states', reason)
             return None
         return result.position
 
