@@ -138,6 +138,18 @@ def restart(label):
     return action
 
 
+def kill_and_restart(tmp_path, label, down_for):
+    """The chain with node ``label`` killed once the platform moves and restarted
+    ``down_for`` s later, run until 2 s of commands came after the restart: (run, system-clock
+    s of the kill, of the restart)."""
+    run = run_scenario(tmp_path, [
+        ('moving', moving, kill(label)),
+        ('restart', after(down_for, 'moving'), restart(label)),
+        ('end', commanding_again(2.0), None),
+    ], seconds=30.0)
+    return run, run.times['moving'] + run.offset, run.times['restart'] + run.offset
+
+
 def commanding_again(seconds):
     """A condition: ``seconds`` of commands at the plant rate came since the restart (a
     restarted node needs a moment to load its model)."""
@@ -181,12 +193,7 @@ def check_limits(run, kind='command'):
 
 
 def test_distributor_killed_and_restarted(tmp_path):
-    run = run_scenario(tmp_path, [
-        ('moving', moving, kill('distributor')),
-        ('held', after(2.6, 'moving'), restart('distributor')),
-        ('end', commanding_again(2.0), None),
-    ], seconds=30.0)
-    killed, restarted = run.times['moving'] + run.offset, run.times['held'] + run.offset
+    run, killed, restarted = kill_and_restart(tmp_path, 'distributor', 2.6)
     # the plant's safe stop: its first tick after the newest command aged past the timeout
     stops = events(run, 'plant', 'safe stop: newest command', run.times['moving'])
     assert stops, 'no safe stop after the distributor was killed'
@@ -217,12 +224,7 @@ def test_distributor_killed_and_restarted(tmp_path):
 
 
 def test_plant_killed_and_restarted(tmp_path):
-    run = run_scenario(tmp_path, [
-        ('moving', moving, kill('plant')),
-        ('stale', after(1.5, 'moving'), restart('plant')),
-        ('end', commanding_again(2.0), None),
-    ], seconds=30.0)
-    killed, restarted = run.times['moving'] + run.offset, run.times['stale'] + run.offset
+    run, killed, restarted = kill_and_restart(tmp_path, 'plant', 1.5)
     assert events(run, 'distributor', 'no joint_states for more than', run.times['moving'])
     commands_t, _ = series(run, 'command')
     # nothing commanded while the plant was away (the commands answer states, and none came)
@@ -253,12 +255,7 @@ def restarted_start(log_path):
 
 
 def test_trajectory_killed_and_restarted(tmp_path):
-    run = run_scenario(tmp_path, [
-        ('moving', moving, kill('trajectory')),
-        ('stopped', after(1.0, 'moving'), restart('trajectory')),
-        ('end', commanding_again(2.0), None),
-    ], seconds=30.0)
-    restarted = run.times['stopped'] + run.offset
+    run, _, restarted = kill_and_restart(tmp_path, 'trajectory', 1.0)
     ref_t, ref = series(run, 'reference')
     new = ref_t > restarted
     assert new.sum() > RATE, new.sum()
