@@ -49,7 +49,7 @@ demo: setup
 	$(ENV) python -m redelta_bringup.demo --output $(OUTPUT)/demo $(DEMO_ARGS)
 
 bench: setup
-	$(ENV) python bench/run.py --output $(OUTPUT)/bench
+	$(ENV) python bench/run.py --output $(OUTPUT)/bench --doc docs/benchmarks.md
 
 lint: setup
 	$(VENV)/bin/flake8 --max-line-length 99 $(WS)/src tests bench

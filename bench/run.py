@@ -4,6 +4,8 @@ Each module defines ``run(output_dir: pathlib.Path) -> dict`` returning its figu
 percentiles, ratios measured side by side in one run); one with ``IN_DEFAULT_RUN = False``
 (the soak) runs only when named in --only.  Usage:
     python bench/run.py --output output/bench [--only distributor capability ...]
+        [--doc docs/benchmarks.md]
+--doc writes the benchmarks document from the run's JSON (bench/report.py).
 """
 
 import argparse
@@ -17,18 +19,33 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 
 
+def _commit():
+    """The checked-out commit (``git describe --always --dirty``) the run measures."""
+    import subprocess
+    try:
+        return subprocess.run(['git', 'describe', '--always', '--dirty'], cwd=HERE,
+                              capture_output=True, text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return 'unknown'
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--output', default='output/bench', help='folder for the JSON files')
     parser.add_argument('--only', nargs='*', default=None,
                         help='names of the modules to run (bench_<name>.py)')
-    args = parser.parse_args(argv)
+    parser.add_argument('--doc', default=None,
+                        help='write the benchmarks document (markdown) here after the run')
+    args = parser.parse_args(argv if argv is not None else sys.argv[1:])
     output = Path(args.output)
     output.mkdir(parents=True, exist_ok=True)
     modules = sorted(HERE.glob('bench_*.py'))
     if args.only:
         modules = [m for m in modules if m.stem[len('bench_'):] in args.only]
     summary = {'machine': {'python': platform.python_version(), 'platform': platform.platform()},
+               'commit': _commit(),
+               'command': ' '.join(['python bench/run.py'] + list(argv if argv is not None
+                                                                  else sys.argv[1:])),
                'results': {}}
     for path in modules:
         name = path.stem[len('bench_'):]
@@ -47,6 +64,10 @@ def main(argv=None):
         print(json.dumps(result, indent=2), flush=True)
     (output / 'summary.json').write_text(json.dumps(summary, indent=2))
     print(f'wrote {output}/summary.json')
+    if args.doc:
+        sys.path.insert(0, str(HERE))
+        import report
+        print(f'wrote {report.write(output, args.doc)}')
     return 0
 
 
