@@ -1,4 +1,4 @@
-# Parameters of the recorder node (redelta_nodes recorder); see README.md, "Recording and replaying runs".
+# Parameters of the recorder node (redelta_nodes recorder); see docs/bags.md.
 # ros2 run redelta_nodes recorder --ros-args -r __ns:=/delta --params-file config/nodes/recorder.yaml -p output:=output/bag
 /**:
   ros__parameters:

@@ -1,4 +1,4 @@
-# Parameters of the replay node (redelta_nodes replay); see README.md, "Recording and replaying runs".
+# Parameters of the replay node (redelta_nodes replay); see docs/bags.md.
 # ros2 run redelta_nodes replay --ros-args --params-file config/nodes/replay.yaml -p bag:=output/demo/bag
 /**:
   ros__parameters:

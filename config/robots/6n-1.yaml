@@ -1,5 +1,5 @@
 # redelta robot description: topology 6n-1 (6 arms) on the reference geometry.
-# Units SI (m, kg, kg m^2, N m, N m/A, Ohm, m/s^2); angles in rad. Schema: README.md.
+# Units SI (m, kg, kg m^2, N m, N m/A, Ohm, m/s^2); angles in rad. Schema: docs/config.md.
 #
 # Assumed values (the reference studies do not publish theirs), plausible for a Delta with a
 # 0.4 m upper arm and a 0.9 m carbon-fibre parallelogram:

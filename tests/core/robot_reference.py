@@ -1,7 +1,7 @@
 """Independent reference computations for the robot model tests.
 
-Nothing here calls the robot's Jacobian or dynamics code: positions come from the DESIGN.md
-formulas written out again, joint angles from inverse kinematics (itself checked against
+Nothing here calls the robot's Jacobian or dynamics code: positions come from the conventions
+of docs/model.md written out again, joint angles from inverse kinematics (itself checked against
 forward kinematics and the loop-closure constraint), and velocities from finite differences.
 """
 
@@ -35,7 +35,7 @@ def random_points(robot, count, rng, margin=0.25):
 
 
 def elbows(robot, q):
-    """B_i = R_z(a_i) (r_b + l1 cos q_i, 0, -l1 sin q_i), (n, 3), from DESIGN.md."""
+    """B_i = R_z(a_i) (r_b + l1 cos q_i, 0, -l1 sin q_i), (n, 3), from docs/model.md."""
     radial = robot.base_radius + robot.upper_arm_length * np.cos(q)
     return np.stack([np.cos(robot.angles) * radial, np.sin(robot.angles) * radial,
                      -robot.upper_arm_length * np.sin(q)], axis=1)

@@ -3,7 +3,7 @@
 Each example takes the parsed dict of a shipped robot file, applies ONE corruption (a drawn
 field and a drawn kind: wrong type, negative, zero, larger, NaN, inf, missing, unknown extra
 key, too few arms, duplicate joint name, duplicate angle), writes it out and loads it.  The
-expected outcome is worked out here from the schema in README.md ("Robot YAML schema"), not
+expected outcome is worked out here from the schema in docs/config.md ("Robot YAML schema"), not
 from the loader: either a RobotConfigError whose key is the offending field and whose message
 names the file, or a robot that carries the new value.  Any other exception fails.
 """

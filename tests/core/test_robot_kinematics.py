@@ -23,7 +23,7 @@ def test_inverse_then_forward_kinematics_returns_the_point(robot):
     back = robot.forward_kinematics(q, full_output=True)
     assert np.max(np.abs(back.position - points)) < 1e-10
     assert np.max(np.abs(back.residual)) < 1e-10
-    # The loop-closure constraint |C_i - B_i| = l2, from the DESIGN.md formulas.
+    # The loop-closure constraint |C_i - B_i| = l2, from the conventions of docs/model.md.
     for p, q_row in zip(points[:50], q[:50]):
         lengths = np.linalg.norm(attachments(robot, p) - elbows(robot, q_row), axis=1)
         np.testing.assert_allclose(lengths, robot.forearm_length, rtol=0, atol=1e-12)

@@ -50,7 +50,7 @@ def parse_args(argv):
 
 def node_specs(args, config, robot_path, task_path, start, steps):
     """The processes of the demo; unless --no-bag, the bag recorder first (it records
-    <output>/bag, README.md "Recording and replaying runs") and the plant waits for its
+    <output>/bag, docs/bags.md) and the plant waits for its
     subscriptions too."""
     specs = chain_specs(config, str(robot_path), str(task_path), args.cycles, args.method,
                         args.weighting, args.payload, fail_actuator=args.fail_actuator,

@@ -1,6 +1,6 @@
 """Loading and validating robot descriptions (YAML) into :class:`redelta_core.robot.Robot`.
 
-Schema (SI units; README.md has the full description)::
+Schema (SI units; docs/config.md has the full description)::
 
     name: 4n-3
     arms:                       # one entry per arm, at least 3

@@ -2,7 +2,7 @@
 
 With n >= 3 arms every tau with J(p)^T tau = W moves the platform the same way (J: (n, 3),
 qdot = J pdot, so F = J^T tau by virtual work; base frame, SI units).  The choice among them is
-the redundancy (DESIGN.md, "Torque distribution"):
+the redundancy (docs/model.md, "Torque distribution"):
 
 * ``method='pinv'``: tau = J (J^T J)^-1 W, the minimum-norm solution (the classic choice).
 * ``method='qp'``: the quadratic program::

@@ -1,6 +1,6 @@
 """Kinematics and exact rigid-body dynamics of an n-arm (n >= 3) Delta robot (n-RRPaR).
 
-Conventions (../shared/DESIGN.md, fixed):
+Conventions (docs/model.md, "Conventions"):
 
 * Base frame: origin at the centre of the base, z up, platform below the base (z < 0).
   SI units (m, s, kg, N, N m), radians.
@@ -553,7 +553,7 @@ class Robot:
         """Task wrench W (N, base frame) that makes the platform follow (p, pdot, pddot).
 
         W = M(p) pddot + h(p, pdot) - F_ext, derived by Lagrange from the exact body energies
-        of DESIGN.md; any tau with J^T tau = W realises the motion.  p, pdot, pddot,
+        (docs/model.md, "Dynamics"); any tau with J^T tau = W realises the motion.  p, pdot, pddot,
         F_ext: (3,) -> (3,); (k, 3) -> (k, 3).  Raises UnreachableError.
         """
         single_call = _single_call(points, velocities, accelerations)

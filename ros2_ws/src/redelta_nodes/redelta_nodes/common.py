@@ -25,7 +25,7 @@ def executor_spec():
     """The ``executor`` parameter of every control node (read at start)."""
     return Spec('executor', 'events', "rclpy executor of the process: 'events' (rclpy's "
                 "EventsExecutor: events dispatched from C++, less CPU per message; see "
-                "README.md, 'Benchmarks') or 'single_threaded' (rclpy's wait-set executor)",
+                "docs/benchmarks.md, chain) or 'single_threaded' (rclpy's wait-set executor)",
                 read_only=True, check=one_of(*EXECUTORS))
 
 

@@ -1,4 +1,4 @@
-"""QoS profiles of the redelta topics (why each is chosen: README.md, "QoS").
+"""QoS profiles of the redelta topics (why each is chosen: docs/nodes.md, "QoS").
 
 - CONTROL: joint_command, joint_states, external_wrench, /clock.  Reliable, keep-last 1000,
   volatile.  Reliable because in lockstep the plant waits for the command of EVERY step (a
