@@ -50,6 +50,51 @@ def flatten(data, prefix=''):
     return rows
 
 
+def _is_table(data):
+    """A dict of at least two dicts that hold the same scalar figures (cases of one run)."""
+    rows = list(data.values()) if isinstance(data, dict) else []
+    if len(rows) < 2 or not all(isinstance(r, dict) and r for r in rows):
+        return False
+    keys = [k for k, v in rows[0].items() if not isinstance(v, (dict, list))]
+    return bool(keys) and all([k for k, v in r.items() if not isinstance(v, (dict, list))]
+                              == keys for r in rows)
+
+
+def _render(result, prefix=''):
+    """Markdown lines: the scalar figures of ``result`` as one table of dotted keys, each
+    table-shaped dict (``_is_table``) as a table of its own, rows its keys; dicts that hold
+    such tables deeper down are rendered the same way, one level at a time."""
+    lines, plain, tables, nested = [], {}, {}, {}
+    for key, value in result.items():
+        if _is_table(value):
+            tables[key] = value
+        elif _has_table(value):
+            nested[key] = value
+        else:
+            plain[key] = value
+    rows = flatten(plain, prefix)
+    if rows:
+        lines += ['| figure | value |', '|---|---|']
+        lines += [f'| `{key}` | {_format(value)} |' for key, value in rows]
+        lines.append('')
+    for key, table in tables.items():
+        columns = [k for k, v in next(iter(table.values())).items()
+                   if not isinstance(v, (dict, list))]
+        lines += [f'`{prefix}{key}`:', '', '| | ' + ' | '.join(columns) + ' |',
+                  '|---' * (len(columns) + 1) + '|']
+        lines += [f'| {row} | ' + ' | '.join(_format(values[c]) for c in columns) + ' |'
+                  for row, values in table.items()]
+        lines.append('')
+    for key, value in nested.items():
+        lines += _render(value, f'{prefix}{key}.')
+    return lines
+
+
+def _has_table(data):
+    return isinstance(data, dict) and (_is_table(data) or any(_has_table(v)
+                                                              for v in data.values()))
+
+
 def _description(name):
     """The first paragraph of bench/bench_<name>.py's docstring."""
     path = HERE / f'bench_{name}.py'
@@ -103,9 +148,7 @@ def write(bench_dir, doc_path):
         description = _description(name)
         if description:
             lines += [description, '']
-        lines += ['| figure | value |', '|---|---|']
-        lines += [f'| `{key}` | {_format(value)} |' for key, value in flatten(result)]
-        lines.append('')
+        lines += _render(result)
     Path(doc_path).write_text('\n'.join(lines))
     return Path(doc_path)
 
