@@ -300,3 +300,32 @@ def test_closed_form_spd_solve_matches_numpy():
                                [1.0, -1.0, 1.0])
     with pytest.raises(np.linalg.LinAlgError):
         solve3((1.0, 1.0, 0.0, 1.0, 0.0, 1.0), (1.0, 1.0, 1.0))
+
+
+def test_jacobian_and_mass_of_one_evaluation_match_the_batch_route(robot):
+    """J and M(p) from one evaluation of the arms (the estimator's) against the batch rows."""
+    points = sample_points(robot, POINTS, np.random.default_rng(16))
+    jacobians, masses = robot.jacobian(points), robot.mass_matrix(points)
+    for p, jac, mass in zip(points, jacobians, masses):
+        single_jac, single_mass = robot.jacobian_and_mass(p)
+        assert_row(single_jac, jac, 'jacobian')
+        assert_row(single_mass, mass, 'mass')
+    with pytest.raises(UnreachableError):
+        robot.jacobian_and_mass([10.0, 0.0, 0.0])
+
+
+def test_estimated_state_carries_the_mass_matrix_and_predicts_ahead(robot):
+    p, v = motion(robot, seed=17)[:2]
+    p, v = p[0], v[0]
+    q = robot.inverse_kinematics(p[None, :])[0]
+    state = StateEstimator(robot).estimate(q, robot.jacobian(p[None, :])[0] @ v)
+    np.testing.assert_allclose(state.mass, robot.mass_matrix(state.position[None, :])[0],
+                               rtol=1e-12, atol=1e-12)
+    lead = 0.002
+    ahead = state.predicted(robot, lead)
+    np.testing.assert_array_equal(ahead.position, state.position + lead * state.velocity)
+    np.testing.assert_array_equal(ahead.velocity, state.velocity)
+    np.testing.assert_allclose(ahead.jacobian, robot.jacobian(ahead.position[None, :])[0],
+                               rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(ahead.mass, robot.mass_matrix(ahead.position[None, :])[0],
+                               rtol=1e-12, atol=1e-12)

@@ -22,14 +22,23 @@ from .linalg3 import normal_equations3, solve3, solve_spd3
 
 @dataclass
 class PlatformState:
-    """Estimated platform position (3,) m, velocity (3,) m/s, Jacobian (n, 3) at it, and the
+    """Estimated platform position (3,) m, velocity (3,) m/s, Jacobian (n, 3) at it, the
     RMS loop-closure residual of the joint angles at that position, m (sqrt(mean_i (|C_i -
-    B_i| - l2_i)^2): 0 for consistent angles; sensor noise of s rad gives about l1 s)."""
+    B_i| - l2_i)^2): 0 for consistent angles; sensor noise of s rad gives about l1 s), and
+    the mass matrix M(p) (3, 3) kg when the estimator evaluated it (None: not evaluated)."""
 
     position: np.ndarray
     velocity: np.ndarray
     jacobian: np.ndarray
     residual: float = 0.0
+    mass: np.ndarray = None
+
+    def predicted(self, robot, lead):
+        """The state ``lead`` s later at constant velocity: p + v lead, with J and M(p)
+        evaluated there.  Raises UnreachableError when p + v lead is out of reach."""
+        position = self.position + lead * self.velocity
+        jacobian, mass = robot.jacobian_and_mass(position)
+        return PlatformState(position, self.velocity, jacobian, self.residual, mass)
 
 
 def estimate_state(robot, q, qdot):
@@ -110,12 +119,14 @@ class StateEstimator:
         return None
 
     def estimate(self, q, qdot):
-        """:class:`PlatformState` from q (n,) rad and qdot (n,) rad/s."""
+        """:class:`PlatformState` from q (n,) rad and qdot (n,) rad/s, with J and M(p) from
+        one evaluation of the arms at the estimated p (the controller and the distributor
+        need both)."""
         p = self.forward_kinematics(q)
-        jac = self.robot.jacobian(p)
+        jac, mass = self.robot.jacobian_and_mass(p)
         # v from the normal equations (J^T J) v = J^T qdot, written out.
         v = solve3(*normal_equations3(jac.tolist(), np.asarray(qdot, dtype=float).tolist()))
-        return PlatformState(p, v, jac, self.residual)
+        return PlatformState(p, v, jac, self.residual, mass)
 
 
 class TaskSpaceController:
@@ -130,11 +141,13 @@ class TaskSpaceController:
         self.kd = np.broadcast_to(np.asarray(kd, dtype=float), (3,)).copy()
 
     def wrench(self, state, reference_position, reference_velocity, feedforward):
-        """Task wrench (3,) N for the estimated ``state`` and the reference."""
+        """Task wrench (3,) N for the estimated ``state`` and the reference (M(p) from the
+        state when it has it)."""
         error = reference_position - state.position
         rate_error = reference_velocity - state.velocity
         accel = self.kp * error + self.kd * rate_error
-        return feedforward + self.robot.mass_matrix(state.position) @ accel
+        mass = state.mass if state.mass is not None else self.robot.mass_matrix(state.position)
+        return feedforward + mass @ accel
 
 
 class ActuatorFailureDetector:
@@ -168,16 +181,34 @@ class ActuatorFailureDetector:
         self.failed[:] = False
 
     def update(self, commanded, applied):
-        """Feed one (commanded, applied) pair (n,) each; returns the indices newly flagged."""
+        """Feed one (commanded, applied) pair (n,) each; returns the indices newly flagged.
+
+        In Python floats (a control loop calls it every step with n <= 8; numpy's per-call
+        overhead on such arrays costs more than the comparisons)."""
         commanded = np.asarray(commanded, dtype=float)
         applied = np.asarray(applied, dtype=float)
-        magnitude = np.abs(commanded)
-        informative = magnitude >= self.min_effort
-        mismatch = np.abs(applied - commanded) > self.tolerance * magnitude
-        if self.max_simultaneous is not None and \
-                np.count_nonzero(informative & mismatch & ~self.failed) > self.max_simultaneous:
+        n = self.count.shape[0]
+        if commanded.shape != (n,) or applied.shape != (n,):
+            raise ValueError(f'commanded and applied: expected shape ({n},), got '
+                             f'{commanded.shape} and {applied.shape}')
+        failed = self.failed.tolist()
+        informative, mismatch = [], []
+        for cmd, app in zip(commanded.tolist(), applied.tolist()):
+            magnitude = abs(cmd)
+            informative.append(magnitude >= self.min_effort)
+            mismatch.append(abs(app - cmd) > self.tolerance * magnitude)
+        if self.max_simultaneous is not None and sum(
+                i and m and not f for i, m, f in zip(informative, mismatch, failed)) \
+                > self.max_simultaneous:
             return np.empty(0, dtype=np.intp)    # not our command: no evidence
-        self.count = np.where(informative, np.where(mismatch, self.count + 1, 0), self.count)
-        new = (self.count >= self.samples) & ~self.failed
-        self.failed |= new
-        return np.flatnonzero(new)
+        counts = self.count.tolist()
+        new = []
+        for i in range(n):
+            if informative[i]:
+                counts[i] = counts[i] + 1 if mismatch[i] else 0
+            if counts[i] >= self.samples and not failed[i]:
+                new.append(i)
+        self.count = np.array(counts, dtype=int)
+        if new:
+            self.failed[new] = True
+        return np.array(new, dtype=np.intp)

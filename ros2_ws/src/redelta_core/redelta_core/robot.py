@@ -397,6 +397,13 @@ class Robot:
         jac = self._arm_state(pts).jacobian
         return jac[0] if single else jac
 
+    def jacobian_and_mass(self, point):
+        """J (n, 3) rad/m and M(p) (3, 3) kg at ONE platform position (3,) m from one
+        evaluation of the arms: what the control loop needs at its estimated position, equal
+        to :meth:`jacobian` and :meth:`mass_matrix` bit for bit.  Raises UnreachableError."""
+        arms = self._point_arms(_floats(point, 3, 'point', as_list=False))
+        return np.array([arm[1:4] for arm in arms]), _symmetric(self._point_mass(arms))
+
     def conditioning(self, points):
         """Inverse condition number sigma_min / sigma_max of J at each point, in [0, 1].
 
@@ -697,17 +704,13 @@ class Robot:
             rates.append((qd, gamma))
         return rates
 
-    def _point_terms(self, point, velocity):
-        """(arms, rates, M upper triangle (m00, m01, m02, m11, m12, m22) kg, h (3 floats) N)
-        at one (p, v), with the equations of :meth:`_dynamics_terms`."""
-        c = self._cache
-        arms = self._point_arms(point)
-        rates = self._point_rates(arms, *velocity)
-        gx, gy, gz = c['gravity_components']
-        m00 = m01 = m02 = m11 = m12 = m22 = h0 = h1 = h2 = 0.0
-        for (_, jx, jy, jz, cos_a, sin_a, l1_cos, l1_sin, *_), (qd, gamma), (
-                inertia, cross, gravity_mass) in zip(arms, rates, c['point_inertia']):
-            # M += I_i J_i J_i^T + x_i (J_i B_i'^T + B_i' J_i^T); (ctx, cty, ctz) = x_i B_i'.
+    def _point_mass(self, arms):
+        """M(p) upper triangle (m00, m01, m02, m11, m12, m22), kg, for the :meth:`_point_arms`
+        tuples of one point, with the equations of :meth:`_dynamics_terms`: M = m_p I +
+        sum_i I_i J_i J_i^T + x_i (J_i B_i'^T + B_i' J_i^T), (ctx, cty, ctz) = x_i B_i'."""
+        m00 = m01 = m02 = m11 = m12 = m22 = 0.0
+        for (_, jx, jy, jz, cos_a, sin_a, l1_cos, l1_sin, *_), (inertia, cross, _) in zip(
+                arms, self._cache['point_inertia']):
             ijx, ijy, ijz = inertia * jx, inertia * jy, inertia * jz
             ctx, cty, ctz = -cross * l1_sin * cos_a, -cross * l1_sin * sin_a, -cross * l1_cos
             m00 += ijx * jx + 2.0 * jx * ctx
@@ -716,6 +719,19 @@ class Robot:
             m11 += ijy * jy + 2.0 * jy * cty
             m12 += ijy * jz + jy * ctz + cty * jz
             m22 += ijz * jz + 2.0 * jz * ctz
+        platform = self._cache['point_platform_mass']
+        return (m00 + platform, m01, m02, m11 + platform, m12, m22 + platform)
+
+    def _point_terms(self, point, velocity):
+        """(arms, rates, M upper triangle (m00, m01, m02, m11, m12, m22) kg, h (3 floats) N)
+        at one (p, v), with the equations of :meth:`_dynamics_terms`."""
+        c = self._cache
+        arms = self._point_arms(point)
+        rates = self._point_rates(arms, *velocity)
+        gx, gy, gz = c['gravity_components']
+        h0 = h1 = h2 = 0.0
+        for (_, jx, jy, jz, cos_a, sin_a, l1_cos, l1_sin, *_), (qd, gamma), (
+                inertia, cross, gravity_mass) in zip(arms, rates, c['point_inertia']):
             # h += J_i f_i + x_i (B_i'' qdot_i^2 + B_i' gamma_i): radial and vertical parts.
             arm_force = inertia * gamma - gravity_mass * (
                 -l1_sin * (cos_a * gx + sin_a * gy) - l1_cos * gz)
@@ -724,10 +740,8 @@ class Robot:
             h0 += arm_force * jx + radial * cos_a
             h1 += arm_force * jy + radial * sin_a
             h2 += arm_force * jz + cross * (qd2 * l1_sin - gamma * l1_cos)
-        platform = c['point_platform_mass']
         fx, fy, fz = c['point_platform_force']
-        return (arms, rates, (m00 + platform, m01, m02, m11 + platform, m12, m22 + platform),
-                (h0 - fx, h1 - fy, h2 - fz))
+        return arms, rates, self._point_mass(arms), (h0 - fx, h1 - fy, h2 - fz)
 
     # ------------------------------------------------------------------ workspace
     def workspace_bounds(self):
