@@ -53,11 +53,12 @@ from redelta_core.distribution import DistributionStatus, TorqueDistributor
 from . import qos
 from .common import (ERROR, STEADY, WARN, Diagnostics, DropCounter, ThrottledLog,
                      executor_spec, run_node)
-from .conversions import (JointStateReader, MessageError, loop_residual_problem,
-                          read_reference, read_wrench, stamp_ns, stamp_problem)
+from .conversions import MessageError, loop_residual_problem, stamp_problem
 from .node_base import ControlNode, PublisherWatch
 from .parameters import ParameterSet, Spec, StartupError, load_robot_parameter, one_of
 from .stamp_buffer import StampBuffer
+from .wire import (JOINT_FIELDS, JointStateInput, ReferenceInput, WrenchInput,
+                   joint_state_layout, split_stamp)
 
 NS = 1_000_000_000
 WINDOW = 20000          # solve times kept for the percentiles
@@ -134,8 +135,10 @@ def parameter_specs():
 
 
 class DistributorNode(ControlNode):
-    def __init__(self):
-        super().__init__('distributor', namespace='delta')
+    def __init__(self, **node_options):
+        """``node_options``: rclpy Node keyword arguments (``cli_args`` of this node in a
+        shared process, see :mod:`redelta_nodes.container`)."""
+        super().__init__('distributor', namespace='delta', **node_options)
         self.params = ParameterSet(self, parameter_specs(), self._on_change)
         prm = self.params
         self.robot = load_robot_parameter(prm['robot'], prm['payload_mass'])
@@ -162,8 +165,11 @@ class DistributorNode(ControlNode):
         self.diagnostics = Diagnostics(self, self.robot.name)
         self.drops = DropCounter(self, self.diagnostics)
         self.log = ThrottledLog(self.get_logger())
-        self.state_reader = JointStateReader(self.robot.joint_names,
-                                             ('position', 'velocity', 'effort'))
+        # the per-step topics are taken and published as bytes (redelta_nodes.wire)
+        self.state_input = JointStateInput(self.robot.joint_names, JOINT_FIELDS)
+        self.reference_input = ReferenceInput()
+        self.wrench_input = WrenchInput()
+        self.command_layout = joint_state_layout(self.robot.joint_names, ('effort',))
         capacity = prm['buffer_capacity']
         self.dt_ns = int(round(NS / prm['rate']))
         self.pending_state = None       # lockstep: (stamp ns, q, qdot, effort) of the next step
@@ -174,15 +180,15 @@ class DistributorNode(ControlNode):
         self.stale = False              # real time: not commanding for want of a fresh state
         self.last_command = None        # (stamp ns, tau)
         self.last_answer = 0.0          # lockstep: steady time of the last re-sent answer
-        self.command = JointState(name=list(self.robot.joint_names))
+        self.command = None             # the serialized joint_command of last_command
         self.pub = self.create_publisher(JointState, 'joint_command', qos.control(self.lockstep))
         self.subscribers_ready = False
         self.create_subscription(JointState, 'joint_states', self._on_state,
-                                 qos.control(self.lockstep))
+                                 qos.control(self.lockstep), raw=True)
         self.create_subscription(MultiDOFJointTrajectory, 'reference', self._on_reference,
-                                 qos.stream(self.lockstep))
+                                 qos.stream(self.lockstep), raw=True)
         self.create_subscription(WrenchStamped, 'wrench_feedforward', self._on_wrench,
-                                 qos.stream(self.lockstep))
+                                 qos.stream(self.lockstep), raw=True)
         self.solve_times = np.zeros(WINDOW)
         self.compute_times = np.zeros(WINDOW)
         self.steps = 0
@@ -239,13 +245,12 @@ class DistributorNode(ControlNode):
         return sorted(self.manual_disabled | set(np.flatnonzero(self.detector.failed).tolist()))
 
     # ------------------------------------------------------------------ inputs
-    def _on_state(self, msg):
+    def _on_state(self, data):
         try:
-            q, qd, effort = self.state_reader.read(msg)
+            ns, (q, qd, effort) = self.state_input.read(data)
         except MessageError as exc:
             self.drops.drop('joint_states', str(exc))
             return
-        ns = stamp_ns(msg.header.stamp)
         if not self.lockstep:
             self._on_real_time_state(ns, q, qd, effort)
             return
@@ -303,13 +308,12 @@ class DistributorNode(ControlNode):
             self.drops.drop(topic, reason)
         return reason is None
 
-    def _on_reference(self, msg):
+    def _on_reference(self, data):
         try:
-            p, v, _ = read_reference(msg)
+            ns, p, v, _ = self.reference_input.read(data)
         except MessageError as exc:
             self.drops.drop('reference', str(exc))
             return
-        ns = stamp_ns(msg.header.stamp)
         if not self.lockstep and not self._real_time_input('reference', ns):
             return
         reason = self.references.put(ns, (p, v))
@@ -318,13 +322,12 @@ class DistributorNode(ControlNode):
         elif self.lockstep:
             self._try(ns)
 
-    def _on_wrench(self, msg):
+    def _on_wrench(self, data):
         try:
-            wrench = read_wrench(msg)
+            ns, wrench = self.wrench_input.read(data)
         except MessageError as exc:
             self.drops.drop('wrench_feedforward', str(exc))
             return
-        ns = stamp_ns(msg.header.stamp)
         if not self.lockstep and not self._real_time_input('wrench_feedforward', ns):
             return
         reason = self.wrenches.put(ns, wrench)
@@ -400,7 +403,11 @@ class DistributorNode(ControlNode):
             self.drops.drop('joint_states', reason)
             return False
         if lead:
-            state.position = state.position + lead * state.velocity
+            try:
+                state = state.predicted(self.robot, lead)
+            except (ValueError, np.linalg.LinAlgError) as exc:
+                self.drops.drop('joint_states', f'state predicted {lead} s ahead: {exc}')
+                return False
         if effort is not None:
             self._check_failures(effort)
         wrench = self.controller.wrench(state, p_ref, v_ref, w_ff)
@@ -413,11 +420,9 @@ class DistributorNode(ControlNode):
         dt = 0.0 if self.last_stamp is None else (ns - self.last_stamp) * 1e-9
         self.copper_energy += result.copper_loss * dt
         self.last_stamp = ns
-        cmd = self.command
-        cmd.header.stamp.sec, cmd.header.stamp.nanosec = divmod(ns, 1_000_000_000)
-        cmd.effort = tau.tolist()
+        self.command = self.command_layout.encode((*split_stamp(ns), *tau.tolist()))
         if self._subscribers_ready():
-            self.pub.publish(cmd)
+            self.pub.publish(self.command)
         self.last_command = (ns, tau)
         self.compute_times[(self.steps - 1) % WINDOW] = time.perf_counter() - started
         if result.status in (DistributionStatus.INFEASIBLE, DistributionStatus.INVALID_INPUT):

@@ -17,9 +17,10 @@ from redelta_core import UnreachableError
 
 from . import qos
 from .common import STEADY, Diagnostics, DropCounter, executor_spec, run_node
-from .conversions import BASE_FRAME, MessageError, read_reference, set_vector3
+from .conversions import MessageError
 from .node_base import ControlNode, PublisherWatch
 from .parameters import ParameterSet, Spec, load_robot_parameter
+from .wire import ReferenceInput, joint_state_layout, split_stamp, wrench_layout
 
 
 def parameter_specs():
@@ -35,29 +36,32 @@ def parameter_specs():
 
 
 class KinematicsNode(ControlNode):
-    def __init__(self):
-        super().__init__('kinematics', namespace='delta')
+    def __init__(self, **node_options):
+        """``node_options``: rclpy Node keyword arguments (``cli_args`` of this node in a
+        shared process, see :mod:`redelta_nodes.container`)."""
+        super().__init__('kinematics', namespace='delta', **node_options)
         self.params = ParameterSet(self, parameter_specs())
         self.robot = load_robot_parameter(self.params['robot'], self.params['payload_mass'])
         self.lockstep = self.params['lockstep']
         self.diagnostics = Diagnostics(self, self.robot.name)
         self.drops = DropCounter(self, self.diagnostics)
-        self.joint_msg = JointState(name=list(self.robot.joint_names))
-        self.wrench_msg = WrenchStamped()
-        self.wrench_msg.header.frame_id = BASE_FRAME
+        # the per-step topics are taken and published as bytes (redelta_nodes.wire)
+        self.reference_input = ReferenceInput()
+        self.joint_layout = joint_state_layout(self.robot.joint_names, ('position', 'velocity'))
+        self.wrench_layout = wrench_layout()
         self.joint_pub = self.create_publisher(JointState, 'joint_reference',
                                                qos.stream(self.lockstep))
         self.wrench_pub = self.create_publisher(WrenchStamped, 'wrench_feedforward',
                                                 qos.stream(self.lockstep))
         self.create_subscription(MultiDOFJointTrajectory, 'reference', self._on_reference,
-                                 qos.stream(self.lockstep))
+                                 qos.stream(self.lockstep), raw=True)
         self.count = 0
         self.watch = PublisherWatch(self, {'reference': 1}, self._report)
         self.create_timer(0.5, self._report, clock=STEADY)
 
-    def _on_reference(self, msg):
+    def _on_reference(self, data):
         try:
-            p, v, a = read_reference(msg)
+            ns, p, v, a = self.reference_input.read(data)
             # q, J v and the task wrench from one evaluation of the model at (p, v)
             point = self.robot.point_dynamics(p, v)
         except MessageError as exc:
@@ -67,15 +71,11 @@ class KinematicsNode(ControlNode):
             self.drops.drop('reference', f'unreachable: {exc}')
             return
         wrench = point.wrench(a)
-        js = self.joint_msg
-        js.header.stamp = msg.header.stamp
-        js.position = point.q.tolist()
-        js.velocity = point.joint_velocities.tolist()
-        self.joint_pub.publish(js)
-        w = self.wrench_msg
-        w.header.stamp = msg.header.stamp
-        set_vector3(w.wrench.force, wrench)
-        self.wrench_pub.publish(w)
+        stamp = split_stamp(ns)
+        self.joint_pub.publish(self.joint_layout.encode(
+            (*stamp, *point.q.tolist(), *point.joint_velocities.tolist())))
+        self.wrench_pub.publish(self.wrench_layout.encode((*stamp, *wrench.tolist(), 0.0, 0.0,
+                                                           0.0)))
         self.count += 1
 
     def _report(self):

@@ -46,12 +46,12 @@ from redelta_core.trajectory import MotionLimits, MotionPlan, TrajectoryError, l
 from . import qos
 from .common import (OK, STEADY, WARN, Diagnostics, DropCounter, ThrottledLog,
                      executor_spec, run_node)
-from .conversions import (JointStateReader, MessageError, fill_reference,
-                          loop_residual_problem, make_reference, read_point, stamp_ns,
-                          stamp_problem)
+from .conversions import (JointStateReader, MessageError, loop_residual_problem, read_point,
+                          stamp_ns, stamp_problem)
 from .node_base import ControlNode, PublisherWatch
 from .parameters import (ParameterSet, Spec, StartupError, finite_vector, load_robot_parameter,
                          resolve_config)
+from .wire import JOINT_FIELDS, JointStateInput, reference_layout, split_stamp
 
 NS = 1_000_000_000
 SAME_START = 1e-9        # m: a measured start this close to the task's start is the task's
@@ -108,8 +108,10 @@ def parameter_specs():
 
 
 class TrajectoryNode(ControlNode):
-    def __init__(self):
-        super().__init__('trajectory', namespace='delta')
+    def __init__(self, **node_options):
+        """``node_options``: rclpy Node keyword arguments (``cli_args`` of this node in a
+        shared process, see :mod:`redelta_nodes.container`)."""
+        super().__init__('trajectory', namespace='delta', **node_options)
         self.params = ParameterSet(self, parameter_specs(), self._on_change)
         prm = self.params
         self.robot = load_robot_parameter(prm['robot'])
@@ -142,7 +144,7 @@ class TrajectoryNode(ControlNode):
         self.lookahead = prm['lookahead']
         self.diagnostics = Diagnostics(self, self.robot.name)
         self.drops = DropCounter(self, self.diagnostics)
-        self.msg = make_reference()
+        self.reference_layout = reference_layout()   # published as bytes (wire)
         self.pub = self.create_publisher(MultiDOFJointTrajectory, 'reference',
                                          qos.stream(self.lockstep))
         self.create_subscription(PointStamped, 'goal', self._on_goal, qos.EVENTS)
@@ -158,7 +160,8 @@ class TrajectoryNode(ControlNode):
         self.finished_reported = False
         # the measured platform: start pose and, in real time, supervision
         self.started = not prm['start_from_measured']
-        self.state_reader = JointStateReader(self.robot.joint_names, ('position', 'velocity'))
+        self.state_input = JointStateInput(self.robot.joint_names, ('position', 'velocity'),
+                                           sent_fields=JOINT_FIELDS)
         self.estimator = StateEstimator(self.robot)
         self.latest_state = None     # (stamp ns, q, qdot, steady s)
         self.checked_stamp = None    # real time: stamp of the last state supervised
@@ -173,7 +176,7 @@ class TrajectoryNode(ControlNode):
         watched = {}
         if not self.started or not self.lockstep:
             self.state_sub = self.create_subscription(JointState, 'joint_states', self._on_state,
-                                                      qos.control(self.lockstep))
+                                                      qos.control(self.lockstep), raw=True)
             watched['joint_states'] = 1
         if self.lockstep:
             self.create_subscription(Clock, '/clock', self._on_clock, qos.control(self.lockstep))
@@ -210,13 +213,12 @@ class TrajectoryNode(ControlNode):
         return None
 
     # ------------------------------------------------------------------ measured platform
-    def _on_state(self, msg):
+    def _on_state(self, data):
         try:
-            q, qd = self.state_reader.read(msg)
+            ns, (q, qd) = self.state_input.read(data)
         except MessageError as exc:
             self.drops.drop('joint_states', str(exc))
             return
-        ns = stamp_ns(msg.header.stamp)
         if not self.lockstep:
             newest = None if self.latest_state is None else self.latest_state[0]
             reason = stamp_problem(ns, self.get_clock().now().nanoseconds, newest,
@@ -365,7 +367,12 @@ class TrajectoryNode(ControlNode):
         t = (ns - self.origin_ns) / NS
         self.plan_time = t
         p, v, a = self.plan.sample(t)
-        self.pub.publish(fill_reference(self.msg, ns, p, v, a))
+        self._publish_reference(ns, p, v, a)
+
+    def _publish_reference(self, ns, p, v, a):
+        self.pub.publish(self.reference_layout.encode(
+            (*split_stamp(ns), *np.asarray(p, dtype=float).tolist(),
+             *np.asarray(v, dtype=float).tolist(), *np.asarray(a, dtype=float).tolist())))
 
     def _publish_ahead(self, step):
         """Lockstep: the references up to step + lookahead, at most lookahead + 1 of them."""
@@ -436,7 +443,7 @@ class TrajectoryNode(ControlNode):
 
     def _publish_hold(self, stamp):
         zero = (0.0, 0.0, 0.0)
-        self.pub.publish(fill_reference(self.msg, stamp, self._hold_position(), zero, zero))
+        self._publish_reference(stamp, self._hold_position(), zero, zero)
 
     # ------------------------------------------------------------------ goals
     def _next_plan_time(self):
