@@ -90,6 +90,17 @@ def start_node(name, tmp_path, overrides=(), label=None):
                        label=label or name).start()
 
 
+def assert_startup_error(proc, why, timeout=30.0):
+    """``proc`` (started) exits by itself with status 2 and one clear line naming ``why``:
+    'cannot start: ...', no traceback."""
+    code = proc.process.wait(timeout)
+    out = proc.output()
+    proc.stop()
+    assert code == 2, out
+    assert 'cannot start' in out and why in out, out
+    assert 'Traceback' not in out
+
+
 def wait_for_subscribers(node, publisher, count, timeout, what, processes=()):
     spin_until(node, lambda: publisher.get_subscription_count() >= count, timeout, what,
                processes)

@@ -24,14 +24,15 @@ def plan_for(robot_name):
     return robot, plan_task(robot, task)
 
 
-def run_chain(tmp_path_factory, label, robot_name='4n-3', on_node=None, **kw):
+def run_chain(tmp_path_factory, label, robot_name='4n-3', on_node=None, layout='processes',
+              **kw):
     from redelta_bringup.chain import ChainRun, chain_specs
     robot, plan = plan_for(robot_name)
     steps = int(np.ceil((plan.duration + 0.1) / DT))
     specs = chain_specs(CONFIG, str(CONFIG / 'robots' / f'{robot_name}.yaml'), str(TASK),
                         cycles=1, start=plan.start, max_steps=steps, **kw)
     run = ChainRun(specs, robot.n, steps, tmp_path_factory.mktemp(label), on_node=on_node,
-                   joint_names=robot.joint_names)
+                   joint_names=robot.joint_names, layout=layout)
     run.robot, run.plan = robot, plan
     run.run(timeout=150.0)
     run.error = np.linalg.norm(run.pose - run.reference, axis=1)

@@ -4,8 +4,8 @@ injection by parameter, parameter rejection, start-up errors, real-time safe sto
 import numpy as np
 import pytest
 from node_support import ros_node_fixture  # noqa: F401
-from node_support import (CONFIG, DiagnosticsCollector, set_parameters, start_node, values,
-                          wait_for_publishers)
+from node_support import (CONFIG, DiagnosticsCollector, assert_startup_error, set_parameters,
+                          start_node, values, wait_for_publishers)
 from ros_support import spin_until
 
 from redelta_core import load_robot
@@ -140,13 +140,7 @@ def test_lockstep_plant(ros_node, io, tmp_path):
     ('executor:=multi', 'executor'),
 ])
 def test_bad_start_parameters_exit_cleanly(tmp_path, override, why):
-    plant = start_node('plant', tmp_path, [override])
-    code = plant.process.wait(30.0)
-    out = plant.output()
-    plant.stop()
-    assert code == 2, out
-    assert 'cannot start' in out and why in out, out
-    assert 'Traceback' not in out
+    assert_startup_error(start_node('plant', tmp_path, [override]), why)
 
 
 def test_real_time_safe_stop(ros_node, io, tmp_path):

@@ -85,12 +85,56 @@ class NodeSpec:
     package: str = 'redelta_nodes'
     label: str = ''
 
-    def command(self):
-        cmd = [str(find_executable(self.executable, self.package)), '--ros-args',
-               '--params-file', str(self.params_file)]
+    def ros_arguments(self):
+        """``--ros-args --params-file FILE -p key:=value ...`` of this node."""
+        args = ['--ros-args', '--params-file', str(self.params_file)]
         for key, value in self.overrides.items():
-            cmd += ['-p', f'{key}:={_value(value)}']
-        return cmd
+            args += ['-p', f'{key}:={_value(value)}']
+        return args
+
+    def command(self):
+        return [str(find_executable(self.executable, self.package))] + self.ros_arguments()
+
+
+def fifo_permitted():
+    """Whether this process may start children under SCHED_FIFO (``chrt -f``): root, or
+    CAP_SYS_NICE, or an rtprio limit."""
+    import shutil
+    if shutil.which('chrt') is None:
+        return False
+    return subprocess.run(['chrt', '-f', '1', 'true'], capture_output=True).returncode == 0
+
+
+def scheduled(command, priority=None, cpus=None):
+    """``command`` under SCHED_FIFO ``priority`` (chrt) and pinned to ``cpus`` (taskset)."""
+    prefix = []
+    if cpus is not None:
+        prefix += ['taskset', '-c', str(cpus)]
+    if priority is not None:
+        if not 1 <= int(priority) <= 99:
+            raise ValueError(f'priority: expected 1..99 (SCHED_FIFO), got {priority!r}')
+        prefix += ['chrt', '-f', str(int(priority))]
+    return prefix + list(command)
+
+
+def container_command(specs):
+    """The command that runs the nodes of ``specs`` in one process (redelta_nodes/container),
+    each with its own parameter file and overrides."""
+    cmd = [str(find_executable('container'))]
+    for spec in specs:
+        cmd += ['--node', spec.executable] + spec.ros_arguments()
+    return cmd
+
+
+# Process layouts of the chain (ChainRun's ``layout``): groups of node labels that share a
+# process; a node named in no group runs alone.  docs/nodes.md, "Process layouts".
+LAYOUTS = {
+    'processes': (),
+    'one_process': (NODES,),
+    'control_process': (('plant', 'distributor'), ('kinematics', 'trajectory')),
+}
+# What the demo and the bench's default run (docs/benchmarks.md, chain: why this one).
+DEFAULT_LAYOUT = 'control_process'
 
 
 class NodeProcess:
@@ -237,7 +281,11 @@ class ChainRun:
     NaN; the plant's ``wait_for_subscribers`` must count the monitor only if 'state' is
     recorded, ``wait_for_pose_subscribers`` only if 'pose' is).  Without 'pose', progress
     comes from the plant's diagnostics (steps, 2 Hz) and the wall times are not measured:
-    use the plant's own ``real_time_factor``.
+    use the plant's own ``real_time_factor``.  ``layout``: one of LAYOUTS, which nodes share a
+    process (redelta_nodes/container); processes are labelled by their nodes' labels joined
+    by '+'.  ``priority``: run every node process under SCHED_FIFO at this priority (1..99;
+    needs the permission, see :func:`fifo_permitted`); ``cpus``: {process label: CPU list
+    (taskset syntax, e.g. '1')} for an affinity.
 
     ``on_node(run, monitor_node)`` is called every CHECK_PERIOD s while recording (to inject
     inputs, kill and restart processes: :meth:`process`, ``expected_down``); it ends the
@@ -249,7 +297,12 @@ class ChainRun:
 
     def __init__(self, specs, n_joints, steps, log_dir, rate=1000.0, lockstep=True,
                  env=None, on_node=None, joint_names=None, executor='events',
-                 record=RECORDED):
+                 record=RECORDED, layout='processes', priority=None, cpus=None):
+        if layout not in LAYOUTS:
+            raise ValueError(f'layout: expected one of {sorted(LAYOUTS)}, got {layout!r}')
+        self.layout = layout
+        self.priority = priority
+        self.cpus = dict(cpus or {})
         self.specs = specs
         self.n = n_joints
         self.steps = int(steps)
@@ -418,10 +471,25 @@ class ChainRun:
             samples.clear()
 
     # ------------------------------------------------------------------ run
+    def process_groups(self):
+        """[(label, [NodeSpec])]: the processes of ``layout``, a shared one labelled with its
+        nodes' labels joined by '+'."""
+        by_label = {spec.label or spec.executable: spec for spec in self.specs}
+        groups, grouped = [], set()
+        for names in LAYOUTS[self.layout]:
+            members = [by_label[name] for name in names if name in by_label]
+            if len(members) > 1:
+                groups.append(('+'.join(name for name in names if name in by_label), members))
+                grouped.update(name for name in names if name in by_label)
+        alone = [(label, [spec]) for label, spec in by_label.items() if label not in grouped]
+        return alone + groups
+
     def start(self):
-        for spec in self.specs:
-            label = spec.label or spec.executable
-            self.processes.append(NodeProcess(spec.command(), self.log_dir / f'{label}.log',
+        for label, members in self.process_groups():
+            command = members[0].command() if len(members) == 1 else \
+                container_command(members)
+            command = scheduled(command, self.priority, self.cpus.get(label))
+            self.processes.append(NodeProcess(command, self.log_dir / f'{label}.log',
                                               label, env=self.env).start())
         return self
 
@@ -490,6 +558,8 @@ class ChainRun:
                                        f'{self.log_dir}')
             self.wall['first_step'] = self.wall.get('first_pose')
             self.wall['last_step'] = self.wall.get('last_pose', time.monotonic())
+            self.wall['end'] = time.monotonic()
+            self.cpu['end'] = self._cpu_seconds()
             if settle_diagnostics:
                 # one more round of the periodic diagnostics (every 0.5 s) after the end
                 until = time.monotonic() + 1.2
@@ -523,6 +593,15 @@ class ChainRun:
             return {}
         return {k: 1e3 * (last[k] - first[k]) / self.steps for k in first if k in last}
 
+    def cpu_per_wall_second(self):
+        """CPU seconds each process used per second of wall time from the first recorded pose
+        to the end of the recording, {label: s/s}; {} if not measured."""
+        first, last = self.cpu.get('first_pose'), self.cpu.get('end')
+        wall = self.wall.get('end', 0.0) - (self.wall.get('first_pose') or 0.0)
+        if not first or not last or wall <= 0.0 or self.wall.get('first_pose') is None:
+            return {}
+        return {k: (last[k] - first[k]) / wall for k in first if k in last}
+
     def logs(self):
         return {p.stem: p.read_text() for p in self.log_dir.glob('*.log')}
 
@@ -531,5 +610,6 @@ class ChainRun:
         return self.wall['last_step'] - self.wall['first_step']
 
 
-__all__ = ['ChainRun', 'NodeProcess', 'NodeSpec', 'chain_specs', 'find_config_dir',
-           'find_executable', 'isolate_ros_environment', 'wait_for_a_recorder']
+__all__ = ['DEFAULT_LAYOUT', 'LAYOUTS', 'ChainRun', 'NodeProcess', 'NodeSpec', 'chain_specs',
+           'container_command', 'fifo_permitted', 'find_config_dir', 'find_executable',
+           'isolate_ros_environment', 'scheduled', 'wait_for_a_recorder']

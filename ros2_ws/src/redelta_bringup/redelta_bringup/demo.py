@@ -21,8 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .chain import (ChainRun, NodeSpec, chain_specs, find_config_dir, isolate_ros_environment,
-                    wait_for_a_recorder)
+from .chain import (DEFAULT_LAYOUT, LAYOUTS, ChainRun, NodeSpec, chain_specs, find_config_dir,
+                    isolate_ros_environment, wait_for_a_recorder)
 
 SETTLE = 0.1    # s simulated after the last cycle
 
@@ -45,6 +45,9 @@ def parse_args(argv):
     parser.add_argument('--no-bag', action='store_true',
                         help='do not record the run as a rosbag2 bag (default: <output>/bag)')
     parser.add_argument('--timeout', type=float, default=120.0, help='wall-time limit, s')
+    parser.add_argument('--layout', default=DEFAULT_LAYOUT, choices=sorted(LAYOUTS),
+                        help='which nodes share a process (docs/nodes.md, "Process layouts"; '
+                        f'default {DEFAULT_LAYOUT})')
     return parser.parse_args(argv)
 
 
@@ -260,9 +263,11 @@ def main(argv=None):
         shutil.rmtree(out / 'bag', ignore_errors=True)   # the previous run's bag
     # SIGTERM behaves like Ctrl-C: the finally clause in ChainRun.run stops every process
     signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
-    run = ChainRun(specs, robot.n, steps, out / 'logs', joint_names=robot.joint_names)
+    run = ChainRun(specs, robot.n, steps, out / 'logs', joint_names=robot.joint_names,
+                   layout=args.layout)
     print(f'demo: {robot.name}, task {task.name} x {args.cycles}, {steps} steps of 1 ms in '
-          f'lockstep; ROS_DOMAIN_ID={run.env["ROS_DOMAIN_ID"]}', flush=True)
+          f'lockstep, layout {args.layout}; ROS_DOMAIN_ID={run.env["ROS_DOMAIN_ID"]}',
+          flush=True)
     started = time.monotonic()
     try:
         run.run(timeout=args.timeout)

@@ -111,24 +111,40 @@ def run_node(factory, args=None, name='redelta node'):
     ``executor`` parameter names (SingleThreadedExecutor for nodes without one) until SIGINT,
     SIGTERM or shutdown, then destroy the node and shut down.  A StartupError is logged as
     one clear line and the process exits with status 2 (no traceback)."""
+    return run_nodes([factory], args, name)
+
+
+def run_nodes(factories, args=None, name='redelta node'):
+    """:func:`run_node` for several nodes in one process: each of ``factories`` builds one
+    node (in order), and one executor spins them all.  Their ``executor`` parameters must
+    agree (a StartupError names them otherwise)."""
     stop = init_ros(args)
-    node = None
+    nodes = []
     code = 0
     try:
-        node = factory()
-        params = getattr(node, 'params', None)
-        kind = params['executor'] if params is not None and 'executor' in params.specs \
-            else 'single_threaded'
+        for factory in factories:
+            nodes.append(factory())
+        kinds = {}
+        for node in nodes:
+            params = getattr(node, 'params', None)
+            kind = params['executor'] if params is not None and 'executor' in params.specs \
+                else 'single_threaded'
+            kinds.setdefault(kind, []).append(node.get_name())
+        if len(kinds) > 1:
+            raise StartupError('the nodes of one process need one executor; parameter '
+                               f"'executor' differs: {kinds}")
+        kind = next(iter(kinds))
         executor = make_executor(kind)
-        executor.add_node(node)
-        spin(executor, kind, stop, node)
+        for node in nodes:
+            executor.add_node(node)
+        spin(executor, kind, stop, nodes[0])
     except StartupError as exc:
         print(f'[{name}] cannot start: {exc}', file=sys.stderr, flush=True)
         code = 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        if node is not None:
+        for node in reversed(nodes):
             node.destroy_node()
         rclpy.try_shutdown()
     return code

@@ -41,14 +41,15 @@ from redelta_core.simulation import Friction, PlantSimulator, SafeStop
 from . import qos
 from .common import (ERROR, OK, STEADY, WARN, Diagnostics, DropCounter, ThrottledLog,
                      executor_spec, run_node)
-from .conversions import (BASE_FRAME, JointStateReader, MessageError, ns_to_stamp, read_wrench,
-                          set_vector3, stamp_ns, stamp_problem)
+from .conversions import MessageError, ns_to_stamp, read_wrench, stamp_problem
 from .node_base import ControlNode, PublisherWatch
 from .parameters import ParameterSet, Spec, StartupError, finite_vector, load_robot_parameter
+from .wire import JointStateInput, joint_state_layout, pose_layout, split_stamp
 
 NS = 1_000_000_000
 WINDOW = 20000
 MAX_CATCH_UP = 20       # real time: steps a late tick may integrate
+PUBLISHED_KEPT = 64     # real time: publish times kept to match the commands that answer them
 
 
 def parameter_specs():
@@ -106,8 +107,10 @@ def parameter_specs():
 
 
 class PlantNode(ControlNode):
-    def __init__(self):
-        super().__init__('plant', namespace='delta')
+    def __init__(self, **node_options):
+        """``node_options``: rclpy Node keyword arguments (``cli_args`` of this node in a
+        shared process, see :mod:`redelta_nodes.container`)."""
+        super().__init__('plant', namespace='delta', **node_options)
         self.params = ParameterSet(self, parameter_specs(), self._on_change)
         prm = self.params
         if self.get_parameter('use_sim_time').value:
@@ -141,12 +144,11 @@ class PlantNode(ControlNode):
         self.diagnostics = Diagnostics(self, robot.name)
         self.drops = DropCounter(self, self.diagnostics)
         self.log = ThrottledLog(self.get_logger())
-        self.reader = JointStateReader(robot.joint_names, ('effort',))
+        # the per-step topics are taken and published as bytes (redelta_nodes.wire)
+        self.command_input = JointStateInput(robot.joint_names, ('effort',))
+        self.state_layout = joint_state_layout(robot.joint_names)
+        self.pose_layout = pose_layout()
         self.external_force = None
-        self.state_msg = JointState(name=list(robot.joint_names))
-        self.pose_msg = PoseStamped()
-        self.pose_msg.header.frame_id = BASE_FRAME
-        self.pose_msg.pose.orientation.w = 1.0
         self.clock_msg = Clock()
         self.state_pub = self.create_publisher(JointState, 'joint_states',
                                                qos.control(self.lockstep))
@@ -154,7 +156,7 @@ class PlantNode(ControlNode):
         self.clock_pub = self.create_publisher(Clock, '/clock', qos.control(self.lockstep)) \
             if self.lockstep else None
         self.create_subscription(JointState, 'joint_command', self._on_command,
-                                 qos.control(self.lockstep))
+                                 qos.control(self.lockstep), raw=True)
         self.create_subscription(WrenchStamped, 'external_wrench', self._on_wrench,
                                  qos.control(self.lockstep))
         # statistics
@@ -162,6 +164,14 @@ class PlantNode(ControlNode):
         self.step_computes = np.zeros(WINDOW)
         self.latencies = np.zeros(WINDOW)
         self.latency_count = 0
+        self.latency_max = 0.0
+        # real time: when each recent state was published (time.time_ns), by step modulo
+        # PUBLISHED_KEPT, for the latency of the command that answers it
+        self.published_at = [(None, 0)] * PUBLISHED_KEPT
+        self.answered_states = 0        # real time: states answered before the next tick
+        self.unanswered_states = 0      # ... and those whose answer came later or never
+        self.tick_lateness = np.zeros(WINDOW)
+        self.ticks = 0
         self.missed_deadlines = 0
         self.time_slips = 0
         self.rt_origin = None           # real time: system-clock ns of simulated time 0
@@ -230,14 +240,13 @@ class PlantNode(ControlNode):
             return
         self.external_force = force
 
-    def _on_command(self, msg):
+    def _on_command(self, data):
         try:
-            (tau,) = self.reader.read(msg)
+            ns, (tau,) = self.command_input.read(data)
         except MessageError as exc:
             self.rejected_commands += 1
             self.drops.drop('joint_command', str(exc))
             return
-        ns = stamp_ns(msg.header.stamp)
         if not self.lockstep:
             now = time.time_ns()
             reason = stamp_problem(ns, now, self.newest_command_ns,
@@ -248,9 +257,14 @@ class PlantNode(ControlNode):
                 self.drops.drop('joint_command', reason)
                 return
             self.newest_command_ns = ns
-            if self.latency_count < 10 * WINDOW:
-                self.latencies[self.latency_count % WINDOW] = (now - ns) * 1e-9
+            stamp, published = self.published_at[
+                ((ns - self.rt_origin) // self.dt_ns) % PUBLISHED_KEPT] \
+                if self.rt_origin is not None else (None, 0)
+            if stamp == ns:
+                latency = (now - published) * 1e-9
+                self.latencies[self.latency_count % WINDOW] = latency
                 self.latency_count += 1
+                self.latency_max = max(self.latency_max, latency)
             self.safe.accept(tau, time.monotonic())
             return
         if ns != self.sim.steps * self.dt_ns or not self.started:
@@ -295,25 +309,22 @@ class PlantNode(ControlNode):
         ns = self.sim.steps * self.dt_ns
         # real time: the wall-clock time of the simulated instant (system clock, as the ROS
         # clock of every node without sim time)
-        stamp = ns_to_stamp(ns if self.lockstep else self.rt_origin + ns)
+        stamp = split_stamp(ns if self.lockstep else self.rt_origin + ns)
         meas = self.sim.measure()
-        js = self.state_msg
-        js.header.stamp = stamp
-        js.position = meas.position.tolist()
-        js.velocity = meas.velocity.tolist()
-        js.effort = meas.effort.tolist()
+        state = self.state_layout.encode((*stamp, *meas.position.tolist(),
+                                          *meas.velocity.tolist(), *meas.effort.tolist()))
         self.published_wall = time.perf_counter()
+        if not self.lockstep:
+            self.published_at[self.sim.steps % PUBLISHED_KEPT] = (
+                self.rt_origin + ns, time.time_ns())
         # joint_states first: the distributor's answer to it is the critical path of a
         # lockstep step; the trajectory runs ahead of /clock and the pose is for recording.
-        self.state_pub.publish(js)
+        self.state_pub.publish(state)
         if self.clock_pub is not None and (
                 resend or self.sim.steps % self.params['clock_period_steps'] == 0):
             ns_to_stamp(ns, self.clock_msg.clock)
             self.clock_pub.publish(self.clock_msg)
-        pose = self.pose_msg
-        pose.header.stamp = stamp
-        set_vector3(pose.pose.position, self.sim.position)
-        self.pose_pub.publish(pose)
+        self.pose_pub.publish(self.pose_layout.encode((*stamp, *self.sim.position.tolist())))
 
     def _ready(self):
         return (self.state_pub.get_subscription_count() >= self.params['wait_for_subscribers']
@@ -343,6 +354,16 @@ class PlantNode(ControlNode):
         due = (now_ns - self.rt_origin) // self.dt_ns - self.sim.steps
         if due <= 0:
             return
+        # how late this tick is for the first step it integrates, and whether the state
+        # published last got its command before now
+        self.tick_lateness[self.ticks % WINDOW] = (
+            now_ns - self.rt_origin - (self.sim.steps + 1) * self.dt_ns) * 1e-9
+        self.ticks += 1
+        if self.sim.steps and self.published_at[self.sim.steps % PUBLISHED_KEPT][0] is not None:
+            if self.newest_command_ns == self.rt_origin + self.sim.steps * self.dt_ns:
+                self.answered_states += 1
+            else:
+                self.unanswered_states += 1
         if due > 1:
             self.missed_deadlines += 1
         if due > MAX_CATCH_UP:
@@ -403,7 +424,18 @@ class PlantNode(ControlNode):
             lat = self.latencies[:min(self.latency_count, WINDOW)] * 1e6
             values['command_latency_p50_us'] = f'{np.percentile(lat, 50):.1f}'
             values['command_latency_p99_us'] = f'{np.percentile(lat, 99):.1f}'
+            values['command_latency_max_us'] = f'{self.latency_max * 1e6:.1f}'
             values['command_latency_samples'] = self.latency_count
+        if self.ticks:
+            late = self.tick_lateness[:min(self.ticks, WINDOW)] * 1e6
+            values['tick_lateness_p50_us'] = f'{np.percentile(late, 50):.1f}'
+            values['tick_lateness_p99_us'] = f'{np.percentile(late, 99):.1f}'
+            checked = self.answered_states + self.unanswered_states
+            values['states_answered_before_next_step'] = self.answered_states
+            values['states_not_answered_before_next_step'] = self.unanswered_states
+            if checked:
+                values['answered_before_next_step_fraction'] = \
+                    f'{self.answered_states / checked:.4f}'
         if self.lockstep and self.published_wall is not None:
             values['waiting_for_step'] = steps
             values['waiting_s'] = f'{time.perf_counter() - self.published_wall:.3f}'
