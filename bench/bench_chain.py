@@ -1,12 +1,14 @@
-"""The four-process node chain: real-time factor in lockstep at 1 kHz and the state-to-command
-latency (joint_states published by the plant -> the command answering it, stamped with the
-state's stamp, received by the plant) in real-time mode at 1 kHz and 200 Hz.  Nodes are the
-installed executables, one process each, plus the recording monitor of
-redelta_bringup.chain in this process (as in the demo).  Lockstep runs the default
-configuration with the demo's recording monitor and with no per-step observer at all
-(REPEATS times each, interleaved: median, min, max) and, side by side, each tuning undone
-alone (/clock every 10 steps with lookahead 20, /clock every step, rclpy's single-threaded
-executor) plus a monitor that records only the pose and the reference, with the CPU time of
+"""The node chain, lockstep and real time, in the default layout and side by side against the
+baseline (one process per node).  Lockstep at 1 kHz: the real-time factor of the default
+configuration (layout DEFAULT_LAYOUT, the demo's recording monitor) and of the baseline,
+REPEATS times each, interleaved (median, min, max), then each other layout and tuning once.
+Real time at 500 Hz, 1 kHz and 2 kHz, default and baseline interleaved, REAL_TIME_SECONDS
+each (LONG_REAL_TIME_SECONDS with --long): the state-to-command latency (the plant's
+joint_states publish to its receipt of the command stamped with that state's stamp), the
+fraction of states answered before the plant's next step, safe stops and how late the
+plant's ticks came; then 1 kHz under SCHED_FIFO where this machine permits it, and in one
+process.  Nodes are the installed executables (redelta_nodes/container for a shared process)
+plus the recording monitor of redelta_bringup.chain in this process, with the CPU time of
 every process per simulated step."""
 
 import tempfile
@@ -15,34 +17,43 @@ from pathlib import Path
 
 import numpy as np
 
-from redelta_bringup.chain import RECORDED, ChainRun, chain_specs, find_config_dir
+from redelta_bringup.chain import (DEFAULT_LAYOUT, LAYOUTS, RECORDED, ChainRun, chain_specs,
+                                   fifo_permitted, find_config_dir)
 from redelta_core import load_robot
 from redelta_core.trajectory import load_task, plan_task
 
 CYCLES = 2
-_CLASSIC = {'executor': 'single_threaded'}
-# label -> chain_specs extra overrides
-LOCKSTEP_VARIANTS = {
-    'default': {},
-    # the previous defaults: /clock every 10 steps, lookahead 20 (goals take effect sooner)
-    'clock_10_lookahead_20': {'plant': {'clock_period_steps': 10},
-                              'trajectory': {'lookahead': 20}},
-    # the monitor records only platform_pose and reference (enough for the tracking error)
-    'light_monitor': {'plant': {'wait_for_subscribers': 1},
-                      'distributor': {'wait_for_subscribers': 1}},
-    # no observer on any per-step topic (only /diagnostics): the chain alone, figures from
-    # the plant's own count
-    'no_monitor': {'plant': {'wait_for_subscribers': 1, 'wait_for_pose_subscribers': 0},
-                   'distributor': {'wait_for_subscribers': 1}},
-    'clock_every_step': {'plant': {'clock_period_steps': 1}},
-    'single_threaded_executor': {node: dict(_CLASSIC) for node in
-                                 ('plant', 'distributor', 'kinematics', 'trajectory')},
-}
-REAL_TIME_SECONDS = 4.0
-RECORD = {'light_monitor': ('pose', 'reference'), 'no_monitor': ()}
-# The machine is shared: these run REPEATS times each, interleaved (median, min, max).
-REPEATED = ('default', 'no_monitor')
+BASELINE_LAYOUT = 'processes'
 REPEATS = 3
+REAL_TIME_SECONDS = 20.0
+LONG_REAL_TIME_SECONDS = 60.0
+RATES = (1000.0, 500.0, 2000.0)
+FIFO_PRIORITY = 50
+_CLASSIC = {'executor': 'single_threaded'}
+# label -> (layout, chain_specs extra overrides, recorded topics)
+LOCKSTEP_VARIANTS = {
+    'default': (DEFAULT_LAYOUT, {}, RECORDED),
+    'baseline': (BASELINE_LAYOUT, {}, RECORDED),
+    **{f'layout_{name}': (name, {}, RECORDED) for name in LAYOUTS
+       if name not in (DEFAULT_LAYOUT, BASELINE_LAYOUT)},
+    # no observer on any per-step topic (only /diagnostics): the chain alone
+    'no_monitor': (DEFAULT_LAYOUT,
+                   {'plant': {'wait_for_subscribers': 1, 'wait_for_pose_subscribers': 0},
+                    'distributor': {'wait_for_subscribers': 1}}, ()),
+    'baseline_no_monitor': (BASELINE_LAYOUT,
+                            {'plant': {'wait_for_subscribers': 1,
+                                       'wait_for_pose_subscribers': 0},
+                             'distributor': {'wait_for_subscribers': 1}}, ()),
+    # /clock every 10 steps with lookahead 20 (goals take effect sooner)
+    'clock_10_lookahead_20': (DEFAULT_LAYOUT, {'plant': {'clock_period_steps': 10},
+                                               'trajectory': {'lookahead': 20}}, RECORDED),
+    'clock_every_step': (DEFAULT_LAYOUT, {'plant': {'clock_period_steps': 1}}, RECORDED),
+    'single_threaded_executor': (DEFAULT_LAYOUT,
+                                 {node: dict(_CLASSIC) for node in
+                                  ('plant', 'distributor', 'kinematics', 'trajectory')},
+                                 RECORDED),
+}
+REPEATED = ('default', 'baseline')
 
 
 def _num(values, key):
@@ -52,7 +63,63 @@ def _num(values, key):
         return None
 
 
-def run(output_dir):
+def _spread(values):
+    values = [v for v in values if v is not None]
+    if not values:
+        return None
+    return {'median': float(np.median(values)), 'min': float(min(values)),
+            'max': float(max(values)), 'runs': len(values)}
+
+
+def _lockstep_figures(run, layout, extra, record, steps):
+    plant = run.diagnostics.get('delta/plant', {}).get('values', {})
+    dist = run.diagnostics.get('delta/distributor', {}).get('values', {})
+    observed = 'pose' in record
+    error = np.linalg.norm(run.pose - run.reference, axis=1) if observed else None
+    return {
+        'layout': layout, 'overrides': extra,
+        'steps': steps, 'simulated_s': steps * 1e-3,
+        # The plant's own count (simulated time / wall time from its first to its last step)
+        # is the figure; the monitor's also contains its own lag behind the stream.
+        'real_time_factor': _num(plant, 'real_time_factor'),
+        'real_time_factor_monitor': steps * 1e-3 / run.wall_duration if observed else None,
+        'step_wall_p50_us': _num(plant, 'step_wall_p50_us'),
+        'step_wall_p99_us': _num(plant, 'step_wall_p99_us'),
+        'plant_step_compute_p50_us': _num(plant, 'step_compute_p50_us'),
+        'distributor_compute_p50_us': _num(dist, 'compute_time_p50_us'),
+        'qp_solve_p50_us': _num(dist, 'solve_time_p50_us'),
+        'qp_solve_p99_us': _num(dist, 'solve_time_p99_us'),
+        'cpu_ms_per_step': {k: round(v, 4) for k, v in run.cpu_per_step().items()},
+        'max_tracking_error_mm': float(np.nanmax(error) * 1e3) if observed else None,
+        'commands': run.command[:steps].copy() if 'command' in record else None,
+    }
+
+
+def _real_time_figures(run, wall_s, seconds):
+    plant = run.diagnostics.get('delta/plant', {}).get('values', {})
+    dist = run.diagnostics.get('delta/distributor', {}).get('values', {})
+    return {
+        'layout': run.layout, 'priority': run.priority, 'seconds': seconds, 'wall_s': wall_s,
+        'latency_state_to_command_p50_us': _num(plant, 'command_latency_p50_us'),
+        'latency_state_to_command_p99_us': _num(plant, 'command_latency_p99_us'),
+        'latency_state_to_command_max_us': _num(plant, 'command_latency_max_us'),
+        'latency_samples': _num(plant, 'command_latency_samples'),
+        'answered_before_next_step_fraction': _num(plant,
+                                                   'answered_before_next_step_fraction'),
+        'steps': _num(plant, 'steps'),
+        'safe_stops': _num(plant, 'safe_stop_count'),
+        'tick_lateness_p50_us': _num(plant, 'tick_lateness_p50_us'),
+        'tick_lateness_p99_us': _num(plant, 'tick_lateness_p99_us'),
+        'missed_deadlines': _num(plant, 'missed_deadlines'),
+        'time_slips': _num(plant, 'time_slips'),
+        'workspace_stops': _num(plant, 'workspace_stops'),
+        'distributor_compute_p50_us': _num(dist, 'compute_time_p50_us'),
+        'uncovered_states': _num(dist, 'uncovered_states'),
+        'cpu_s_per_s': {k: round(v, 4) for k, v in run.cpu_per_wall_second().items()},
+    }
+
+
+def run(output_dir, long=False):
     config = find_config_dir()
     robot_path = config / 'robots' / '4n-3.yaml'
     task_path = config / 'tasks' / 'pick_and_place.yaml'
@@ -62,77 +129,73 @@ def run(output_dir):
     plan = plan_task(robot, task)
     steps = int(np.ceil(plan.duration / 1e-3))
     logs = Path(tempfile.mkdtemp(prefix='bench_chain_'))
-    result = {'robot': robot.name, 'rate_hz': 1000.0, 'cycles': CYCLES}
+    result = {'robot': robot.name, 'rate_hz': 1000.0, 'cycles': CYCLES,
+              'default_layout': DEFAULT_LAYOUT, 'baseline_layout': BASELINE_LAYOUT,
+              'layouts': {name: ['+'.join(group) for group in groups] or ['one per node']
+                          for name, groups in LAYOUTS.items()}}
 
-    # lockstep: simulated time / wall time between the first and the last recorded step.
-    # The default configuration first, then each change alone, side by side in this run.
-    result['lockstep'] = {}
+    # lockstep: the default and the baseline REPEATS times, interleaved; then the others once
+    lockstep = {}
     runs = [(label, i) for i in range(REPEATS) for label in REPEATED] + \
         [(label, 0) for label in LOCKSTEP_VARIANTS if label not in REPEATED]
     for label, repeat in runs:
-        extra = LOCKSTEP_VARIANTS[label]
+        layout, extra, record = LOCKSTEP_VARIANTS[label]
         specs = chain_specs(config, str(robot_path), str(task_path), CYCLES, start=plan.start,
                             max_steps=steps, extra=extra)
         lock = ChainRun(specs, robot.n, steps, logs / f'lockstep_{label}_{repeat}',
-                        joint_names=robot.joint_names,
+                        joint_names=robot.joint_names, layout=layout,
                         executor=extra.get('plant', {}).get('executor', 'events'),
-                        record=RECORD.get(label, RECORDED)).run(timeout=600.0)
-        plant = lock.diagnostics.get('delta/plant', {}).get('values', {})
-        dist = lock.diagnostics.get('delta/distributor', {}).get('values', {})
-        observed = 'pose' in RECORD.get(label, RECORDED)
-        error = np.linalg.norm(lock.pose - lock.reference, axis=1) if observed else None
-        figures = {
-            'overrides': extra,
-            'steps': steps, 'simulated_s': steps * 1e-3,
-            # The plant's own count (simulated time / wall time from its first to its last
-            # step) is the figure; the monitor's (first to last pose it received) also
-            # contains its own lag behind the stream at the end.
-            'real_time_factor': _num(plant, 'real_time_factor'),
-            'wall_s_monitor': lock.wall_duration if observed else None,
-            'real_time_factor_monitor': steps * 1e-3 / lock.wall_duration if observed
-            else None,
-            'step_wall_p50_us': _num(plant, 'step_wall_p50_us'),
-            'step_wall_p99_us': _num(plant, 'step_wall_p99_us'),
-            'plant_step_compute_p50_us': _num(plant, 'step_compute_p50_us'),
-            'distributor_compute_p50_us': _num(dist, 'compute_time_p50_us'),
-            'qp_solve_p50_us': _num(dist, 'solve_time_p50_us'),
-            'qp_solve_p99_us': _num(dist, 'solve_time_p99_us'),
-            'cpu_ms_per_step': {k: round(v, 4) for k, v in lock.cpu_per_step().items()},
-            'max_tracking_error_mm': float(np.nanmax(error) * 1e3) if observed else None,
-        }
+                        record=record).run(timeout=600.0)
+        figures = _lockstep_figures(lock, layout, extra, record, steps)
         if label in REPEATED:
-            result['lockstep'].setdefault(f'{label}_runs', []).append(figures)
+            lockstep.setdefault(f'{label}_runs', []).append(figures)
         else:
-            result['lockstep'][label] = figures
+            lockstep[label] = figures
+    # every layout computes the same commands bit for bit (the test asserts it; shown here)
+    reference = lockstep['baseline_runs'][0]['commands']
+    identical = {}
+    for label, figures in [('default', lockstep['default_runs'][0])] + [
+            (k, v) for k, v in lockstep.items() if isinstance(v, dict)]:
+        if figures.get('commands') is not None and not figures['overrides']:
+            identical[label] = bool(np.array_equal(figures['commands'], reference,
+                                                   equal_nan=True))
+    for value in list(lockstep.values()):
+        for figures in value if isinstance(value, list) else [value]:
+            figures.pop('commands', None)
     for label in REPEATED:
-        factors = [r['real_time_factor'] for r in result['lockstep'][f'{label}_runs']]
-        result['lockstep'][f'{label}_real_time_factor'] = {
-            'median': float(np.median(factors)), 'min': float(min(factors)),
-            'max': float(max(factors)), 'runs': len(factors)}
+        lockstep[f'{label}_real_time_factor'] = _spread(
+            [r['real_time_factor'] for r in lockstep[f'{label}_runs']])
+    lockstep['commands_identical_to_baseline'] = identical
+    result['lockstep'] = lockstep
 
-    # real time: wall-clock stepping; latency measured by the plant on receipt.  1 kHz is the
-    # target; 200 Hz shows the latency of the chain when it is not overloaded.
-    for rate in (1000.0, 200.0):
+    # real time: wall-clock stepping, figures from the plant's own count
+    seconds = LONG_REAL_TIME_SECONDS if long else REAL_TIME_SECONDS
+    baseline = {'lockstep': {'default_real_time_factor': lockstep['baseline_real_time_factor'],
+                             'layout': BASELINE_LAYOUT}}
+
+    def real_time(rate, layout, tag, priority=None):
         specs = chain_specs(config, str(robot_path), str(task_path), 100, lockstep=False,
                             rate=rate, start=plan.start)
-        rt = ChainRun(specs, robot.n, int(REAL_TIME_SECONDS * rate), logs / f'realtime_{rate:g}',
-                      rate=rate, lockstep=False, joint_names=robot.joint_names)
+        rt = ChainRun(specs, robot.n, int(seconds * rate), logs / f'realtime_{tag}_{rate:g}',
+                      rate=rate, lockstep=False, joint_names=robot.joint_names,
+                      layout=layout, priority=priority, record=('pose',))
         started = time.monotonic()
-        rt.run(timeout=60.0 + REAL_TIME_SECONDS)
-        plant = rt.diagnostics.get('delta/plant', {}).get('values', {})
-        result[f'real_time_{rate:g}hz'] = {
-            'wall_s': time.monotonic() - started,
-            'latency_state_to_command_p50_us': _num(plant, 'command_latency_p50_us'),
-            'latency_state_to_command_p99_us': _num(plant, 'command_latency_p99_us'),
-            'latency_samples': _num(plant, 'command_latency_samples'),
-            'plant_steps': _num(plant, 'steps'),
-            'safe_stops': _num(plant, 'safe_stop_count'),
-            'workspace_stops': _num(plant, 'workspace_stops'),
-            'time_slips': _num(plant, 'time_slips'),
-            'real_time_factor_plant': _num(plant, 'real_time_factor'),
-        }
+        rt.run(timeout=90.0 + seconds)
+        return _real_time_figures(rt, time.monotonic() - started, seconds)
+
+    for rate in RATES:
+        result[f'real_time_{rate:g}hz'] = real_time(rate, DEFAULT_LAYOUT, 'default')
+        baseline[f'real_time_{rate:g}hz'] = real_time(rate, BASELINE_LAYOUT, 'baseline')
+    result['baseline'] = baseline
+    permitted = fifo_permitted()
+    result['scheduling'] = {'sched_fifo_permitted': permitted, 'priority': FIFO_PRIORITY}
+    if permitted:
+        result['scheduling']['real_time_1000hz_fifo'] = real_time(1000.0, DEFAULT_LAYOUT,
+                                                                  'fifo', FIFO_PRIORITY)
+        result['scheduling']['baseline_real_time_1000hz_fifo'] = real_time(
+            1000.0, BASELINE_LAYOUT, 'baseline_fifo', FIFO_PRIORITY)
+    result['real_time_1000hz_one_process'] = real_time(1000.0, 'one_process', 'one_process')
     result['logs'] = str(logs)
-    result['command'] = 'python bench/run.py --only chain --output output/bench'
     return result
 
 

@@ -2,14 +2,15 @@
 
 Each module defines ``run(output_dir: pathlib.Path) -> dict`` returning its figures (medians,
 percentiles, ratios measured side by side in one run); one with ``IN_DEFAULT_RUN = False``
-(the soak) runs only when named in --only.  Usage:
-    python bench/run.py --output output/bench [--only distributor capability ...]
+(the soak) runs only when named in --only; one whose run() takes ``long`` gets --long.  Usage:
+    python bench/run.py --output output/bench [--only distributor capability ...] [--long]
         [--doc docs/benchmarks.md]
 --doc writes the benchmarks document from the run's JSON (bench/report.py).
 """
 
 import argparse
 import importlib.util
+import inspect
 import json
 import platform
 import sys
@@ -34,6 +35,8 @@ def main(argv=None):
     parser.add_argument('--output', default='output/bench', help='folder for the JSON files')
     parser.add_argument('--only', nargs='*', default=None,
                         help='names of the modules to run (bench_<name>.py)')
+    parser.add_argument('--long', action='store_true',
+                        help='longer runs where a module has them (chain: 60 s real time)')
     parser.add_argument('--doc', default=None,
                         help='write the benchmarks document (markdown) here after the run')
     args = parser.parse_args(argv if argv is not None else sys.argv[1:])
@@ -57,7 +60,8 @@ def main(argv=None):
             continue
         print(f'== bench {name}', flush=True)
         start = time.perf_counter()
-        result = module.run(output)
+        takes_long = 'long' in inspect.signature(module.run).parameters
+        result = module.run(output, long=args.long) if takes_long else module.run(output)
         result['wall_time_s'] = time.perf_counter() - start
         (output / f'{name}.json').write_text(json.dumps(result, indent=2))
         summary['results'][name] = result

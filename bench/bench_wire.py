@@ -1,0 +1,109 @@
+"""What one message costs: rclpy's conversion of message objects against the fixed-layout
+codecs of redelta_nodes.wire (per message type, serialize vs encode and deserialize vs
+decode, interleaved, median of REPEATS), and a sensor_msgs/JointState ping-pong (the
+distributor's answer to a state, without the work): two nodes in one process or in two,
+EventsExecutor or SingleThreadedExecutor, samples as message objects or as bytes.  The chain
+pays these per step: its layouts (one process per node, or shared processes) and the raw
+per-step topics come from these figures (docs/nodes.md, "Process layouts")."""
+
+import os
+import subprocess
+import sys
+import time
+import timeit
+from pathlib import Path
+
+import numpy as np
+
+ROUND_TRIPS = 2000
+REPEATS = 5
+NUMBER = 500
+NAMES = ['arm_1', 'arm_2', 'arm_3', 'arm_4']
+PING_PONG = Path(__file__).resolve().parent / 'ping_pong.py'
+
+
+def _codec_cases():
+    from geometry_msgs.msg import WrenchStamped
+    from rclpy.serialization import deserialize_message, serialize_message
+    from sensor_msgs.msg import JointState
+    from redelta_nodes import wire
+    from redelta_nodes.conversions import fill_reference, make_reference
+
+    state = JointState(name=list(NAMES), position=[0.1] * 4, velocity=[0.2] * 4,
+                       effort=[0.3] * 4)
+    ref = fill_reference(make_reference(), 123456789, [0.1, 0.2, -0.7], [1, 2, 3], [4, 5, 6])
+    w = WrenchStamped()
+    w.header.frame_id = 'base'
+    cases = {
+        'joint_state': (state, JointState, wire.joint_state_layout(NAMES),
+                        [1, 2] + [0.1] * 4 + [0.2] * 4 + [0.3] * 4),
+        'reference': (ref, type(ref), wire.reference_layout(), [0, 123456789] + [0.5] * 9),
+        'wrench': (w, WrenchStamped, wire.wrench_layout(), [1, 2] + [0.5] * 6),
+    }
+    out = {}
+    for name, (msg, msg_type, layout, values) in cases.items():
+        data = serialize_message(msg)
+        funcs = {
+            'rclpy_serialize_us': lambda: serialize_message(msg),
+            'wire_encode_us': lambda: layout.encode(values),
+            'rclpy_deserialize_us': lambda: deserialize_message(data, msg_type),
+            'wire_decode_us': lambda: layout.decode(data),
+        }
+        samples = {k: [] for k in funcs}
+        for _ in range(REPEATS):               # interleaved
+            for key, func in funcs.items():
+                samples[key].append(timeit.timeit(func, number=NUMBER) / NUMBER * 1e6)
+        figures = {k: float(np.median(v)) for k, v in samples.items()}
+        figures['encode_speedup'] = figures['rclpy_serialize_us'] / figures['wire_encode_us']
+        figures['decode_speedup'] = figures['rclpy_deserialize_us'] / figures['wire_decode_us']
+        out[name] = figures
+    return out
+
+
+def _ping_pong(processes, executor, raw, env):
+    """Round trip and CPU per round trip of ROUND_TRIPS JointState exchanges."""
+    args = [sys.executable, str(PING_PONG), '--executor', executor, '--trips',
+            str(ROUND_TRIPS)] + (['--raw'] if raw else [])
+    if processes == 1:
+        done = subprocess.run(args + ['--role', 'both'], env=env, capture_output=True,
+                              text=True, timeout=120)
+        lines = [done.stdout]
+    else:
+        echo = subprocess.Popen(args + ['--role', 'echo'], env=env, stdout=subprocess.PIPE,
+                                stderr=subprocess.STDOUT, text=True)
+        try:
+            done = subprocess.run(args + ['--role', 'ping'], env=env, capture_output=True,
+                                  text=True, timeout=120)
+            lines = [done.stdout, echo.communicate(timeout=60)[0]]
+        finally:
+            if echo.poll() is None:
+                echo.kill()
+    figures = {}
+    for line in '\n'.join(lines).splitlines():
+        if '=' in line and line.startswith('figure '):
+            key, value = line[len('figure '):].split('=')
+            figures[key] = float(value)
+    return figures
+
+
+def run(output_dir):
+    result = {'codecs': _codec_cases()}
+    from redelta_bringup.chain import isolate_ros_environment
+    env = isolate_ros_environment(dict(os.environ))
+    cases = {}
+    for processes in (1, 2):
+        for executor in ('events', 'single_threaded'):
+            for raw in (True, False):
+                label = (f'{"one_process" if processes == 1 else "two_processes"}_{executor}'
+                         f'_{"bytes" if raw else "objects"}')
+                started = time.perf_counter()
+                cases[label] = _ping_pong(processes, executor, raw, env)
+                cases[label]['wall_s'] = time.perf_counter() - started
+    result['ping_pong'] = cases
+    result['round_trips'] = ROUND_TRIPS
+    return result
+
+
+if __name__ == '__main__':
+    import json
+    print(json.dumps(run(Path('output/bench')), indent=2))
