@@ -277,3 +277,78 @@ def test_real_time_start_hold_and_resume(ros_node, tmp_path):
     finally:
         assert proc.stop() == 0, proc.output()
     assert 'Traceback' not in proc.output()
+
+
+def test_real_time_supervision_drops_states_of_no_pose(ros_node, tmp_path):
+    """Real time: joint angles that close no arm loop (a malformed or hostile sample) are
+    dropped by the supervision instead of tripping the following-error hold: with every
+    other state such a sample and the genuine ones following the reference, the node never
+    holds."""
+    import time
+    from sensor_msgs.msg import JointState
+    from trajectory_msgs.msg import MultiDOFJointTrajectory
+    from ros_support import NodeProcess
+    from node_support import NODES
+    from redelta_nodes import qos
+    refs = {}
+
+    def on_reference(msg):
+        t = msg.points[0].transforms[0].translation
+        refs[msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec] = (t.x, t.y, t.z)
+    ros_node.create_subscription(MultiDOFJointTrajectory, '/rts/reference', on_reference,
+                                 qos.stream(False))
+    states = ros_node.create_publisher(JointState, '/rts/joint_states', qos.REALTIME)
+    commands = ros_node.create_publisher(JointState, '/rts/joint_command', qos.REALTIME)
+    proc = NodeProcess('redelta_nodes', 'trajectory', log_dir=tmp_path, label='rts',
+                       ros_args=['--params-file', str(NODES / 'trajectory.yaml'),
+                                 '-p', 'lockstep:=false', '-p', 'use_sim_time:=false',
+                                 '-p', 'rate:=200.0', '-p', 'state_timeout:=1.0',
+                                 '-r', '__ns:=/rts']).start()
+    start = np.array([-0.1525, 0.0, -0.775])
+    bad_offset = np.zeros(ROBOT.n)
+    bad_offset[0] = 0.4                         # arm 0 off by 0.4 rad: no pose has these
+
+    def following(now):
+        """The platform where the reference is at ``now`` (linear between the two
+        references around it): a platform that follows exactly."""
+        stamps = sorted(refs)
+        below = [t for t in stamps if t <= now]
+        above = [t for t in stamps if t > now]
+        if not below or not above:
+            return start if not below else np.array(refs[below[-1]])
+        t0, t1 = below[-1], above[0]
+        w = (now - t0) / (t1 - t0)
+        return (1 - w) * np.array(refs[t0]) + w * np.array(refs[t1])
+
+    def send(bad):
+        now = time.time_ns()
+        q = ROBOT.inverse_kinematics(following(now)) + (bad_offset if bad else 0.0)
+        msg = JointState(name=list(ROBOT.joint_names), position=q.tolist(),
+                         velocity=[0.0] * ROBOT.n)
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(now, 10**9)
+        states.publish(msg)
+
+    def pump(seconds, until, alternate=False):
+        end = time.monotonic() + seconds
+        k = 0
+        while time.monotonic() < end and not until():
+            send(alternate and k % 2 == 0)
+            k += 1
+            step = time.monotonic() + 0.004
+            spin_until(ros_node, lambda: time.monotonic() > step, 5.0, 'a tick', [proc])
+
+    try:
+        spin_until(ros_node, lambda: states.get_subscription_count() > 0, 20.0,
+                   'trajectory subscriptions', [proc])
+        pump(10.0, lambda: 'starting from the measured pose' in proc.output())
+        commands.publish(JointState(name=list(ROBOT.joint_names), effort=[0.0] * ROBOT.n))
+        pump(5.0, lambda: 'hold ended: a controller commands' in proc.output())
+        pump(1.5, lambda: 'following error' in proc.output(), alternate=True)
+        out = proc.output()
+        assert 'joint angles of no platform pose' in out, out
+        assert 'following error' not in out, out
+        moved = max(np.linalg.norm(np.array(p) - start) for p in refs.values())
+        assert moved > 0.01, moved           # the plan did move meanwhile
+    finally:
+        assert proc.stop() == 0, proc.output()
+    assert 'Traceback' not in proc.output()

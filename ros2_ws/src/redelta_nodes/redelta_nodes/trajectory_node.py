@@ -242,6 +242,16 @@ class TrajectoryNode(ControlNode):
             return None
         return result.position
 
+    def _no_pose(self, p):
+        """Whether the estimator's last forward kinematics (position ``p``) found angles of no
+        platform pose (a malformed or hostile sample): dropped with the reason, so that it
+        neither trips the following-error hold nor becomes a hold position."""
+        reason = loop_residual_problem(self.estimator.residual, self.params['max_loop_residual'],
+                                       bool(np.all(np.isfinite(p))))
+        if reason is not None:
+            self.drops.drop('joint_states', reason)
+        return reason is not None
+
     def _start_from(self, q):
         p = self._platform(q)
         if p is None:
@@ -296,6 +306,8 @@ class TrajectoryNode(ControlNode):
             return
         self.checked_stamp = stamp
         p = self.estimator.forward_kinematics(q)
+        if self._no_pose(p):
+            return
         self.measured = p
         plan_time = (stamp - self.origin_ns) / NS
         reference, _, _ = self.plan.sample(plan_time)
@@ -344,6 +356,8 @@ class TrajectoryNode(ControlNode):
             try:
                 state = self.estimator.estimate(q, qd)
             except (ValueError, np.linalg.LinAlgError):
+                return
+            if self._no_pose(state.position):
                 return
             self.measured = state.position
             if (float(np.linalg.norm(state.velocity)) < HOLD_SPEED
