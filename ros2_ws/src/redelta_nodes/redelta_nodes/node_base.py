@@ -113,7 +113,10 @@ class PublisherWatch:
     def check(self):
         changed = False
         for topic, expected in self.expected.items():
-            writers = self.node.get_publishers_info_by_topic(topic)
+            # the count is a cheaper graph query than the endpoint infos, which only a
+            # conflict needs (for the writers' names)
+            count = self.node.count_publishers(topic)
+            writers = self.node.get_publishers_info_by_topic(topic) if count > expected else ()
             if len(writers) > expected:
                 names = sorted(f'{w.node_namespace.rstrip("/")}/{w.node_name}' for w in writers)
                 text = (f'{topic} has {len(writers)} publishers ({", ".join(names)}), expected '
@@ -126,7 +129,7 @@ class PublisherWatch:
             elif topic in self.conflicts:
                 del self.conflicts[topic]
                 changed = True
-                self.node.get_logger().info(f'{topic}: back to {len(writers)} publisher(s)')
+                self.node.get_logger().info(f'{topic}: back to {count} publisher(s)')
         if changed and self.on_change is not None:
             self.on_change()
         return self.problem
