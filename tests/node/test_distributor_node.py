@@ -281,8 +281,10 @@ def test_real_time_reports_a_short_state_stream_starting_and_stopping(ros_node, 
     import time
     from sensor_msgs.msg import JointState
     from redelta_nodes import qos
+    # state_timeout 0.2 s: a loaded machine may deliver a state that much after its stamp
+    # (older ones are dropped as stale); the stream is still shorter than the status period
     pubs, proc = distributor_in(ros_node, tmp_path, 'rts', qos.stream(False),
-                                qos.control(False), ['lockstep:=false'])
+                                qos.control(False), ['lockstep:=false', 'state_timeout:=0.2'])
     q = ROBOT.inverse_kinematics(P_REF).tolist()
     try:
         spin_until(ros_node, lambda: pubs[2].get_subscription_count() > 0, 20.0,

@@ -341,8 +341,11 @@ def test_real_time_supervision_drops_states_of_no_pose(ros_node, tmp_path):
         spin_until(ros_node, lambda: states.get_subscription_count() > 0, 20.0,
                    'trajectory subscriptions', [proc])
         pump(10.0, lambda: 'starting from the measured pose' in proc.output())
-        commands.publish(JointState(name=list(ROBOT.joint_names), effort=[0.0] * ROBOT.n))
-        pump(5.0, lambda: 'hold ended: a controller commands' in proc.output())
+        spin_until(ros_node, lambda: commands.get_subscription_count() > 0, 10.0,
+                   'the joint_command subscription', [proc])
+        command = JointState(name=list(ROBOT.joint_names), effort=[0.0] * ROBOT.n)
+        pump(10.0, lambda: commands.publish(command) or
+             'hold ended: a controller commands' in proc.output())
         pump(1.5, lambda: 'following error' in proc.output(), alternate=True)
         out = proc.output()
         assert 'joint angles of no platform pose' in out, out

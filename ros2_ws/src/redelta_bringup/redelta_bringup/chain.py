@@ -24,6 +24,9 @@ HISTORY = 20000         # diagnostic statuses kept in ChainRun.diagnostic_histor
 NODES = ('plant', 'distributor', 'kinematics', 'trajectory')
 CHECK_PERIOD = 0.02     # s between the monitor's liveness and progress checks
 RECORDED = ('pose', 'reference', 'command', 'state')
+SETTLE_DIAGNOSTICS = 1.2  # s recorded after the last step: one more round of diagnostics
+SETTLE_QUIET = 0.5      # ... and until no recorded sample came for this long
+SETTLE_MAX = 5.0        # ... but no longer than this
 
 
 def isolate_ros_environment(env=None):
@@ -561,10 +564,20 @@ class ChainRun:
             self.wall['end'] = time.monotonic()
             self.cpu['end'] = self._cpu_seconds()
             if settle_diagnostics:
-                # one more round of the periodic diagnostics (every 0.5 s) after the end
-                until = time.monotonic() + 1.2
-                while time.monotonic() < until:
+                # One more round of the periodic diagnostics (every 0.5 s) after the end, and
+                # on until the recorded streams have been quiet for SETTLE_QUIET s: a monitor
+                # held up by a loaded machine is still working through a backlog of samples
+                # when the last pose arrives (at most SETTLE_MAX s).
+                start = last_sample = time.monotonic()
+                received = self._received()
+                while True:
                     executor.spin_once(timeout_sec=0.05)
+                    now = time.monotonic()
+                    if self._received() != received:
+                        received, last_sample = self._received(), now
+                    if now - start >= SETTLE_MAX or (now - start >= SETTLE_DIAGNOSTICS
+                                                     and now - last_sample >= SETTLE_QUIET):
+                        break
         finally:
             self.exit_codes = self.stop()
             self._decode()
@@ -573,6 +586,10 @@ class ChainRun:
             if own_context:
                 rclpy.try_shutdown()
         return self
+
+    def _received(self):
+        """How many samples of each recorded stream have arrived so far."""
+        return tuple(len(samples) for samples in self.raw.values())
 
     def _cpu_seconds(self):
         """CPU time (user + system, s) of every node process and of this one (the monitor),
