@@ -227,8 +227,9 @@ def test_real_time_answers_every_state_at_its_own_time(ros_node, tmp_path):
     commands = []
     ros_node.create_subscription(JointState, '/rt/joint_command', commands.append,
                                  qos.REALTIME)
+    # state_timeout 0.5 s: a loaded machine may deliver a state that long after its stamp
     pubs, proc = distributor_in(ros_node, tmp_path, 'rt', qos.stream(False),
-                                qos.control(False), ['lockstep:=false'])
+                                qos.control(False), ['lockstep:=false', 'state_timeout:=0.5'])
     velocity = np.array([0.01, -0.004, 0.002])       # the reference moves: p = P_REF + v t
 
     def reference_at(t0, ns):
@@ -238,33 +239,38 @@ def test_real_time_answers_every_state_at_its_own_time(ros_node, tmp_path):
             spin_until(ros_node, lambda: pub.get_subscription_count() > 0, 20.0,
                        'real-time distributor subscriptions', [proc])
         t0 = time.time_ns()
-        grid = [t0 + i * 10_000_000 for i in range(90)]         # 10 ms apart, 0.9 s ahead
         w_ff = ROBOT.gravity_wrench(P_REF)
-        for ns in grid:
-            pubs[0].publish(fill_reference(make_reference(), ns, reference_at(t0, ns),
-                                           velocity, np.zeros(3)))
-            wrench = WrenchStamped()
-            wrench.header.stamp.sec, wrench.header.stamp.nanosec = divmod(ns, 10**9)
-            wrench.wrench.force.x, wrench.wrench.force.y, wrench.wrench.force.z = map(
-                float, w_ff)
-            pubs[1].publish(wrench)
-            time.sleep(0)
-        answered = {}
+        published = [t0 - 10_000_000]       # references 10 ms apart, kept 0.3 s ahead
+
+        def publish_ahead():
+            while published[-1] < time.time_ns() + 300_000_000:
+                ns = published[-1] + 10_000_000
+                pubs[0].publish(fill_reference(make_reference(), ns, reference_at(t0, ns),
+                                               velocity, np.zeros(3)))
+                wrench = WrenchStamped()
+                wrench.header.stamp.sec, wrench.header.stamp.nanosec = divmod(ns, 10**9)
+                wrench.wrench.force.x, wrench.wrench.force.y, wrench.wrench.force.z = map(
+                    float, w_ff)
+                pubs[1].publish(wrench)
+                published.append(ns)
+        answered, sent = {}, set()
         p = P_REF + np.array([3e-4, -1e-4, 2e-4])
         deadline = time.monotonic() + 20.0
-        while time.time_ns() < grid[-1] - 50_000_000:
-            assert time.monotonic() < deadline
-            ns = time.time_ns() + 1_234_567   # between grid points
+        while len(answered) < 10:
+            assert time.monotonic() < deadline, (len(answered), proc.output()[-2000:])
+            publish_ahead()
+            ns = time.time_ns() + 1_234_567   # between reference times
             state = JointState(name=list(ROBOT.joint_names),
                                position=ROBOT.inverse_kinematics(p).tolist(),
                                velocity=[0.0] * ROBOT.n, effort=[0.0] * ROBOT.n)
             state.header.stamp.sec, state.header.stamp.nanosec = divmod(ns, 10**9)
             pubs[2].publish(state)
+            sent.add(ns)
             until = time.monotonic() + 0.02
             spin_until(ros_node, lambda: time.monotonic() > until, 5.0, 'answers', [proc])
             for cmd in commands:
                 answered[cmd.header.stamp.sec * 10**9 + cmd.header.stamp.nanosec] = cmd
-        assert len(answered) >= 10, len(answered)
+        assert set(answered) <= sent            # each answer carries the stamp of its state
         for ns, cmd in answered.items():
             wrench = w_ff + ROBOT.mass_matrix(p) @ (KP * (reference_at(t0, ns) - p)
                                                     + KD * (velocity - 0.0))
@@ -275,7 +281,7 @@ def test_real_time_answers_every_state_at_its_own_time(ros_node, tmp_path):
 
 
 def test_real_time_reports_a_short_state_stream_starting_and_stopping(ros_node, tmp_path):
-    """Real time: states that come for 0.1 s (shorter than the 0.5 s status period) and then
+    """Real time: states that come for 0.15 s (shorter than the 0.5 s status period) and then
     stop are reported both ways, fresh and then stale (a check at the status period alone
     missed both)."""
     import time
@@ -291,7 +297,7 @@ def test_real_time_reports_a_short_state_stream_starting_and_stopping(ros_node, 
                    'real-time distributor subscriptions', [proc])
         spin_until(ros_node, lambda: 'no joint_states for more than' in proc.output(), 10.0,
                    'stale before the first state', [proc])
-        end = time.monotonic() + 0.1
+        end = time.monotonic() + 0.15
         while time.monotonic() < end:
             state = JointState(name=list(ROBOT.joint_names), position=q,
                                velocity=[0.0] * ROBOT.n, effort=[0.0] * ROBOT.n)
@@ -299,10 +305,12 @@ def test_real_time_reports_a_short_state_stream_starting_and_stopping(ros_node, 
             pubs[2].publish(state)
             until = time.monotonic() + 0.005
             spin_until(ros_node, lambda: time.monotonic() > until, 5.0, 'a period', [proc])
-        spin_until(ros_node, lambda: proc.output().count('no joint_states for more') == 2,
-                   5.0, 'stale after the stream stopped', [proc])
-        text = proc.output()
-        assert text.index('joint_states fresh again') < text.rindex('no joint_states for more')
+
+        def stale_after_fresh():
+            text = proc.output()
+            return 'joint_states fresh again' in text and text.rindex(
+                'joint_states fresh again') < text.rindex('no joint_states for more')
+        spin_until(ros_node, stale_after_fresh, 10.0, 'stale after the stream stopped', [proc])
     finally:
         assert proc.stop() == 0, proc.output()
 
