@@ -4,6 +4,7 @@
                        [--spacing 0.04] [--plane-spacing 0.01] [--method both] [--gravity]
     redelta energy config/robots/*.yaml [--output output/energy] [--payload 0]
                    [--v-max 3] [--a-max 30] [--j-max 1000] [--rate 1000]
+    redelta mjcf ROBOT.yaml -o robot.xml     (from redelta_mujoco, when installed)
 
 Also runs as ``python -m redelta_core.cli ...``.  Exit status 0 on success, 2 on bad input
 (the message names the file and key).
@@ -58,12 +59,30 @@ def _parser():
                         help='height of the cycle\'s pick and place points, m')
     energy.add_argument('--no-plots', action='store_true')
     energy.add_argument('--quiet', action='store_true')
+    for command in _plugin_commands():
+        command(sub)
     return parser
+
+
+def _plugin_commands():
+    """Subcommands other packages add (entry point group 'redelta.commands': a function that
+    adds its parser to the subparsers and sets ``handler(args) -> exit status``), e.g.
+    ``redelta mjcf`` of redelta_mujoco; redelta_core itself depends on none of them."""
+    from importlib.metadata import entry_points
+    commands = []
+    for entry in sorted(entry_points(group='redelta.commands'), key=lambda e: e.name):
+        try:
+            commands.append(entry.load())
+        except Exception as exc:       # a broken plugin must not take the studies down
+            print(f'redelta: subcommand {entry.name!r} unavailable: {exc}', file=sys.stderr)
+    return commands
 
 
 def main(argv=None):
     """Entry point of the ``redelta`` console script; returns the exit status."""
     args = _parser().parse_args(argv)
+    if getattr(args, 'handler', None) is not None:
+        return args.handler(args)
     try:
         if args.command == 'capability':
             methods = ('optimal', 'scaling') if args.method == 'both' else (args.method,)
