@@ -2,6 +2,7 @@
 /**:
   ros__parameters:
     robot: config/robots/4n-3.yaml
+    engine: model             # model (redelta_core, RK4) | mujoco (the linkage: docs/mujoco.md)
     payload_mass: 0.0         # kg unknown to the controller
     rate: 1000.0
     lockstep: true

@@ -191,3 +191,54 @@ def test_redelta_mjcf_writes_a_model_mujoco_loads_assembled(tmp_path, capsys):
                                  axis=1)) < 1e-12
     assert main(['mjcf', str(tmp_path / 'missing.yaml'), '-o', str(out)]) == 2
     assert 'missing.yaml' in capsys.readouterr().err
+
+
+def test_mujoco_plant_has_the_model_plants_interface():
+    """MujocoPlant (the plant node's engine 'mujoco') against PlantSimulator: the same
+    limits, failures, measurements and noise handling, and the same motion to within the
+    two engines' difference over 0.2 s of a held torque."""
+    from redelta_core.simulation import Friction, PlantSimulator
+    from redelta_mujoco.plant import MujocoPlant
+    robot = load_robot(next(path for path in ROBOT_FILES if path.stem == '4n-3'))
+    start = np.array([-0.1525, 0.0, -0.775])
+    plants = [PlantSimulator(robot, 1e-3, start), MujocoPlant(robot, 1e-3, start)]
+    hold = np.linalg.pinv(robot.jacobian(start).T) @ (robot.gravity_wrench(start)
+                                                      + np.array([2.0, -1.0, 3.0]))
+    for plant in plants:
+        plant.set_failed([1])
+        applied, limited = plant.limit(np.array([np.nan, 5.0, 1e9, -1e9]))
+        np.testing.assert_array_equal(applied, [0.0, 0.0, robot.torque_max[2],
+                                                robot.torque_min[3]])
+        np.testing.assert_array_equal(limited, [True, False, True, True])
+        plant.set_failed([])
+        for _ in range(200):
+            plant.step(hold)
+        np.testing.assert_array_equal(plant.measure().effort, hold)
+        assert plant.steps == 200 and plant.time == pytest.approx(0.2)
+    model, mj = plants
+    assert np.linalg.norm(mj.position - model.position) < 1e-6
+    np.testing.assert_allclose(mj.measure().position, robot.inverse_kinematics(mj.position),
+                               atol=1e-6)
+    # an external force moves the platform as the same force does on the model plant
+    rising = model.velocity[2]
+    for plant in plants:
+        for _ in range(50):
+            plant.step(hold, external_force=[0.0, 0.0, -20.0])
+    assert np.linalg.norm(mj.position - model.position) < 1e-6
+    assert model.velocity[2] < rising - 0.1          # the 20 N pushed down
+    # seeded noise; halt; a step out of the workspace changes nothing
+    noisy = MujocoPlant(robot, 1e-3, start, position_noise=1e-3, seed=3)
+    again = MujocoPlant(robot, 1e-3, start, position_noise=1e-3, seed=3)
+    np.testing.assert_array_equal(noisy.measure().position, again.measure().position)
+    assert np.std(noisy.measure().position - robot.inverse_kinematics(start)) > 1e-5
+    mj.halt()
+    np.testing.assert_allclose(mj.velocity, 0.0, atol=1e-15)
+    edge = MujocoPlant(robot, 1e-3, start)
+    before = edge.position
+    with pytest.raises(UnreachableError):
+        for _ in range(2000):
+            edge.step(robot.torque_min * 0.0 + robot.torque_max)
+    assert robot.reachable(edge.position[None, :])[0]
+    assert np.linalg.norm(edge.position - before) > 0.0
+    with pytest.raises(ValueError, match='friction'):
+        MujocoPlant(robot, 1e-3, start, friction=Friction(np.ones(robot.n), 0.0))

@@ -231,9 +231,11 @@ class NodeProcess:
 
 def chain_specs(config, robot, task, cycles=None, method='qp', weighting='energy',
                 payload=0.0, plant_robot=None, fail_actuator=-1, fail_time=0.0,
-                lockstep=True, rate=1000.0, start=None, extra=None, max_steps=0):
+                lockstep=True, rate=1000.0, start=None, extra=None, max_steps=0,
+                plant_engine='model'):
     """The four node specs.  ``extra``: {node: {param: value}} more overrides.  ``max_steps``
-    (lockstep): the plant stops after that many steps (0: never)."""
+    (lockstep): the plant stops after that many steps (0: never).  ``plant_engine``: the
+    plant's ``engine`` ('model' or 'mujoco')."""
     config = Path(config)
     sim = {'use_sim_time': lockstep}
     specs = {
@@ -242,7 +244,7 @@ def chain_specs(config, robot, task, cycles=None, method='qp', weighting='energy
                   'scheduled_failure_time': fail_time, 'resend_period': 0.05,
                   # the distributor and the monitor of this process must hear step 0
                   'wait_for_subscribers': 2, 'wait_for_pose_subscribers': 1,
-                  'max_steps': int(max_steps)},
+                  'max_steps': int(max_steps), 'engine': plant_engine},
         'distributor': {'robot': robot, 'method': method, 'weighting': weighting,
                         'lockstep': lockstep, 'rate': rate,
                         # joint_command: the plant and the monitor of this process

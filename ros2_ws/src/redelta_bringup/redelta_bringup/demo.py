@@ -45,6 +45,9 @@ def parse_args(argv):
     parser.add_argument('--no-bag', action='store_true',
                         help='do not record the run as a rosbag2 bag (default: <output>/bag)')
     parser.add_argument('--timeout', type=float, default=120.0, help='wall-time limit, s')
+    parser.add_argument('--plant-engine', default='model', choices=('model', 'mujoco'),
+                        help="the plant's simulator: redelta_core's model or the linkage in "
+                        'MuJoCo (docs/mujoco.md)')
     parser.add_argument('--layout', default=DEFAULT_LAYOUT, choices=sorted(LAYOUTS),
                         help='which nodes share a process (docs/nodes.md, "Process layouts"; '
                         f'default {DEFAULT_LAYOUT})')
@@ -57,7 +60,8 @@ def node_specs(args, config, robot_path, task_path, start, steps):
     subscriptions too."""
     specs = chain_specs(config, str(robot_path), str(task_path), args.cycles, args.method,
                         args.weighting, args.payload, fail_actuator=args.fail_actuator,
-                        fail_time=args.fail_time, start=start, max_steps=steps)
+                        fail_time=args.fail_time, start=start, max_steps=steps,
+                        plant_engine=args.plant_engine)
     if not args.no_bag:
         specs = wait_for_a_recorder(specs)
         specs.insert(0, NodeSpec('recorder', config / 'nodes' / 'recorder.yaml',
@@ -199,7 +203,8 @@ def write_outputs(out, run, robot, report, t, error):
 
 def summary(report):
     lines = [f"redelta demo: {report['robot']}, {len(report['cycles'])} cycles, "
-             f"{report['simulated_s']:.3f} s simulated in {report['wall_time_s']:.2f} s wall",
+             f"{report['simulated_s']:.3f} s simulated in {report['wall_time_s']:.2f} s wall, "
+             f"plant engine {report['plant_engine']}",
              f"  cycle time             {report['cycle_time_s']:.4f} s",
              f"  tracking error         RMS {report['tracking_error_rms_mm']:.4f} mm, max "
              f"{report['tracking_error_max_mm']:.4f} mm"]
@@ -280,6 +285,7 @@ def main(argv=None):
     fail_time = args.fail_time if args.fail_actuator >= 0 else None
     report, t, error = analyse(run, robot, plan, dt, fail_time)
     report['total_wall_time_s'] = time.monotonic() - started
+    report['plant_engine'] = args.plant_engine
     report['options'] = vars(args)
     write_outputs(out, run, robot, report, t, error)
     print(summary(report))

@@ -74,9 +74,15 @@ class PlantSimulator:
         self.steps = 0
         self._measured = None     # (p, v, single-point terms) of the last measure()
 
+    engine = 'model'
+
     @property
     def time(self):
         return self.steps * self.dt
+
+    def halt(self):
+        """Stop the platform where it is (after a step that would have left the workspace)."""
+        self.velocity[:] = 0.0
 
     def set_failed(self, indices):
         """Actuators ``indices`` stop producing torque (others recover)."""

@@ -43,7 +43,8 @@ from .common import (ERROR, OK, STEADY, WARN, Diagnostics, DropCounter, Throttle
                      executor_spec, run_node)
 from .conversions import MessageError, ns_to_stamp, read_wrench, stamp_problem
 from .node_base import ControlNode, PublisherWatch
-from .parameters import ParameterSet, Spec, StartupError, finite_vector, load_robot_parameter
+from .parameters import (ParameterSet, Spec, StartupError, finite_vector,
+                         load_robot_parameter, one_of)
 from .wire import JointStateInput, joint_state_layout, pose_layout, split_stamp
 
 NS = 1_000_000_000
@@ -55,6 +56,9 @@ PUBLISHED_KEPT = 64     # real time: publish times kept to match the commands th
 def parameter_specs():
     return [
         Spec('robot', '', "the plant's robot YAML (path or topology name)", read_only=True),
+        Spec('engine', 'model', "'model' (redelta_core's rigid-body model, RK4) or 'mujoco' "
+             '(the real closed-chain linkage in MuJoCo, redelta_mujoco: docs/mujoco.md)',
+             read_only=True, check=one_of('model', 'mujoco')),
         Spec('payload_mass', 0.0, 'payload on the platform unknown to the controller, kg',
              (0.0, 100.0), read_only=True),
         Spec('rate', 1000.0, 'simulation and control rate, Hz', (1.0, 10000.0),
@@ -129,8 +133,16 @@ class PlantNode(ControlNode):
             raise StartupError(f"parameter 'scheduled_failure_actuator': {sched} outside "
                                f'-1..{n - 1}')
         self.dt_ns = int(round(NS / prm['rate']))
+        simulator = PlantSimulator
+        if prm['engine'] == 'mujoco':
+            try:
+                from redelta_mujoco.plant import MujocoPlant
+            except ImportError as exc:
+                raise StartupError(f"parameter 'engine': 'mujoco' needs redelta_mujoco and the "
+                                   f'mujoco package ({exc})') from None
+            simulator = MujocoPlant
         try:
-            self.sim = PlantSimulator(
+            self.sim = simulator(
                 robot, self.dt_ns / NS, prm['initial_position'],
                 friction=Friction(prm['viscous_friction'], prm['coulomb_friction']),
                 position_noise=prm['position_noise'], velocity_noise=prm['velocity_noise'],
@@ -192,7 +204,8 @@ class PlantNode(ControlNode):
             self._resend()
         else:
             self.create_timer(1.0 / prm['rate'], self._on_tick)
-        self.get_logger().info(f'{robot.name}: {"lockstep" if self.lockstep else "real time"} '
+        self.get_logger().info(f'{robot.name} on the {self.sim.engine} engine: '
+                               f'{"lockstep" if self.lockstep else "real time"} '
                                f'at {prm["rate"]:g} Hz from {prm["initial_position"]}')
 
     # ------------------------------------------------------------------ parameters
@@ -296,7 +309,7 @@ class PlantNode(ControlNode):
             self.workspace_stops += 1
             self.log('workspace', f'simulation would leave the workspace: {exc}; holding '
                      'still', 'error')
-            self.sim.velocity[:] = 0.0
+            self.sim.halt()
         if self.sim.limited.any():
             self.saturated_steps += 1
         applied = self.sim.applied
@@ -395,6 +408,7 @@ class PlantNode(ControlNode):
     def _values(self):
         steps = self.sim.steps
         values = {'mode': 'lockstep' if self.lockstep else 'real time',
+                  'engine': self.sim.engine,
                   'steps': steps, 'sim_time': f'{self.sim.time:.6f}',
                   'failed_actuators': sorted(self.failed_set()),
                   'applied_effort': np.round(self.sim.applied, 4).tolist(),
