@@ -138,6 +138,7 @@ def test_lockstep_plant(ros_node, io, tmp_path):
     ('failed_actuators:=[7]', 'outside'),
     ('rate:=0.0', 'rate'),
     ('executor:=multi', 'executor'),
+    ('engine:=bullet', 'engine'),
 ])
 def test_bad_start_parameters_exit_cleanly(tmp_path, override, why):
     assert_startup_error(start_node('plant', tmp_path, [override]), why)
