@@ -242,3 +242,40 @@ def test_mujoco_plant_has_the_model_plants_interface():
     assert np.linalg.norm(edge.position - before) > 0.0
     with pytest.raises(ValueError, match='friction'):
         MujocoPlant(robot, 1e-3, start, friction=Friction(np.ones(robot.n), 0.0))
+
+
+def test_the_rods_are_the_robots_parallelogram_width_apart():
+    robot = load_robot(next(path for path in ROBOT_FILES if path.stem == '4n-3'))
+    robot = replace(robot, parallelogram_width=np.array([0.05, 0.1, 0.15, 0.2]), _cache={})
+    sim = MujocoDelta(robot)
+    sim.reset([-0.1525, 0.0, -0.775])
+    for i, width in enumerate(robot.parallelogram_width):
+        ends = [sim.data.site_xpos[sim.model.site(f'rod_{i}{side}_end').id] for side in 'ab']
+        assert np.linalg.norm(ends[0] - ends[1]) == pytest.approx(width, abs=1e-12)
+    assert sim.loop_violation() < 1e-12
+
+
+@pytest.mark.parametrize('backend', ['egl', 'no_such_backend'])
+def test_redelta_render_writes_a_picture_or_says_why_not(tmp_path, backend):
+    """With an OpenGL backend MuJoCo can use, a PNG of the requested size; without one (no
+    EGL on the machine, or an unknown MUJOCO_GL), one line naming MUJOCO_GL and status 2.
+    Never a traceback: rendering is optional (docs/mujoco.md)."""
+    import os
+    import subprocess
+    import sys
+    out = tmp_path / 'robot.png'
+    env = dict(os.environ, MUJOCO_GL=backend)
+    done = subprocess.run([sys.executable, '-m', 'redelta_core.cli', 'render',
+                           str(ROBOT_FILES[0]), '-o', str(out), '--size', '320', '240'],
+                          env=env, capture_output=True, text=True, timeout=120)
+    assert 'Traceback' not in done.stderr, done.stderr
+    if done.returncode == 0:
+        import matplotlib.image
+        image = matplotlib.image.imread(out)
+        assert image.shape[:2] == (240, 320)
+        assert np.ptp(image[..., :3]) > 0.2           # not a blank picture
+    else:
+        assert done.returncode == 2, done.stderr
+        assert 'MUJOCO_GL' in done.stderr and len(done.stderr.strip().splitlines()) == 1
+    if backend == 'no_such_backend':
+        assert done.returncode == 2

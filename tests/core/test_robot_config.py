@@ -86,6 +86,10 @@ BAD_FILES = [
      r'geometry\.upper_arm_length: must be finite'),
     ('nan length', _set('geometry', 'base_radius', value=math.nan),
      r'geometry\.base_radius: must be finite'),
+    ('zero parallelogram width', _set('geometry', 'parallelogram_width', value=0.0),
+     r'geometry\.parallelogram_width: must be > 0'),
+    ('arm parallelogram width not a number', _set('arms', 1, 'parallelogram_width', value='x'),
+     r'arms\[1\]\.parallelogram_width: expected a number'),
     ('zero length', _set('geometry', 'forearm_length', value=0.0),
      r'geometry\.forearm_length: must be > 0'),
     ('negative per-arm length', _set('arms', 1, 'forearm_length', value=-0.9),
@@ -152,3 +156,16 @@ def test_per_arm_override_and_optional_keys(valid):
     np.testing.assert_array_equal(robot.upper_arm_length, [0.4, 0.45, 0.4, 0.4])
     np.testing.assert_array_equal(robot.torque_min, [-100.0, -100.0, -40.0, -100.0])
     assert robot.joint_names[0] == 'shoulder_a'
+
+
+def test_parallelogram_width_is_optional_shared_or_per_arm(valid):
+    from redelta_core.config import DEFAULT_PARALLELOGRAM_WIDTH
+    robot = load_robot(valid(lambda data: None))
+    np.testing.assert_array_equal(robot.parallelogram_width,
+                                  np.full(robot.n, DEFAULT_PARALLELOGRAM_WIDTH))
+
+    def widths(data):
+        data['geometry']['parallelogram_width'] = 0.08
+        data['arms'][1]['parallelogram_width'] = 0.12
+    got = load_robot(valid(widths)).parallelogram_width
+    assert got[1] == 0.12 and np.all(np.delete(got, 1) == 0.08)

@@ -20,6 +20,7 @@ setup(
         # subcommands of the `redelta` command (redelta_core.cli finds them by this group)
         'redelta.commands': [
             'mjcf = redelta_mujoco.cli:register_mjcf',
+            'render = redelta_mujoco.cli:register_render',
         ],
     },
 )

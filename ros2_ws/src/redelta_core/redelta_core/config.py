@@ -26,11 +26,16 @@ from .errors import RobotConfigError
 from .robot import Robot
 
 GEOMETRY_KEYS = ('base_radius', 'platform_radius', 'upper_arm_length', 'forearm_length')
+# Optional: the distance between the two rods of a parallelogram, m.  The model does not need
+# it (both rods move alike); the MuJoCo linkage places the rods with it (docs/mujoco.md).
+OPTIONAL_GEOMETRY_KEYS = ('parallelogram_width',)
+DEFAULT_PARALLELOGRAM_WIDTH = 0.1
 ARM_INERTIA_KEYS = ('upper_arm_mass', 'upper_arm_com', 'upper_arm_inertia', 'forearm_rod_mass',
                     'elbow_mass')
 INERTIA_KEYS = ('platform_mass',) + ARM_INERTIA_KEYS
 ACTUATOR_KEYS = ('angle', 'torque_max', 'torque_constant', 'winding_resistance')
-OPTIONAL_ARM_KEYS = ('torque_min', 'joint_name') + GEOMETRY_KEYS + ARM_INERTIA_KEYS
+OPTIONAL_ARM_KEYS = (('torque_min', 'joint_name') + GEOMETRY_KEYS + OPTIONAL_GEOMETRY_KEYS
+                     + ARM_INERTIA_KEYS)
 TOP_LEVEL_KEYS = ('name', 'arms', 'geometry', 'inertia', 'gravity')
 ANGLE_TOLERANCE = 1e-9
 
@@ -66,9 +71,9 @@ def robot_from_dict(data, source='<dict>', rod_model='exact'):
     if not isinstance(name, str) or not name.strip():
         raise RobotConfigError(source, 'name', f'expected a non-empty string, got {name!r}')
 
-    geometry = _mapping(source, 'geometry', data['geometry'])
+    geometry = dict(_mapping(source, 'geometry', data['geometry']))   # a default is added
     inertia = _mapping(source, 'inertia', data['inertia'])
-    _reject_unknown(source, 'geometry.', geometry, GEOMETRY_KEYS)
+    _reject_unknown(source, 'geometry.', geometry, GEOMETRY_KEYS + OPTIONAL_GEOMETRY_KEYS)
     _reject_unknown(source, 'inertia.', inertia, INERTIA_KEYS)
     for key in GEOMETRY_KEYS:
         if key not in geometry:
@@ -78,8 +83,10 @@ def robot_from_dict(data, source='<dict>', rod_model='exact'):
             raise RobotConfigError(source, f'inertia.{key}', 'missing')
     # The shared values are checked here, not only where an arm uses them: a file is invalid
     # with an invalid number in it even when every arm overrides that key.
-    for key in GEOMETRY_KEYS:
-        _number(source, f'geometry.{key}', geometry[key], positive=True)
+    for key in GEOMETRY_KEYS + OPTIONAL_GEOMETRY_KEYS:
+        if key in geometry:
+            _number(source, f'geometry.{key}', geometry[key], positive=True)
+    geometry.setdefault('parallelogram_width', DEFAULT_PARALLELOGRAM_WIDTH)
     for key in INERTIA_KEYS:
         _number(source, f'inertia.{key}', inertia[key], non_negative=True)
 
@@ -91,7 +98,7 @@ def robot_from_dict(data, source='<dict>', rod_model='exact'):
                                f'DoF, got {len(arms)}')
 
     columns = {key: [] for key in ACTUATOR_KEYS + ('torque_min',) + GEOMETRY_KEYS
-               + ARM_INERTIA_KEYS}
+               + OPTIONAL_GEOMETRY_KEYS + ARM_INERTIA_KEYS}
     joint_names = []
     for index, arm in enumerate(arms):
         where = f'arms[{index}]'
@@ -112,7 +119,7 @@ def robot_from_dict(data, source='<dict>', rod_model='exact'):
         columns['winding_resistance'].append(
             _number(source, f'{where}.winding_resistance', arm['winding_resistance'],
                     positive=True))
-        for key in GEOMETRY_KEYS:
+        for key in GEOMETRY_KEYS + OPTIONAL_GEOMETRY_KEYS:
             label = f'{where}.{key}' if key in arm else f'geometry.{key}'
             columns[key].append(_number(source, label, arm.get(key, geometry[key]),
                                         positive=True))
@@ -154,7 +161,8 @@ def robot_from_dict(data, source='<dict>', rod_model='exact'):
     robot = Robot(
         name=name.strip(),
         angles=angles,
-        **{key: np.array(columns[key]) for key in GEOMETRY_KEYS + ARM_INERTIA_KEYS},
+        **{key: np.array(columns[key]) for key in GEOMETRY_KEYS + OPTIONAL_GEOMETRY_KEYS
+           + ARM_INERTIA_KEYS},
         platform_mass=_number(source, 'inertia.platform_mass', inertia['platform_mass'],
                               non_negative=True),
         torque_max=np.array(columns['torque_max']),

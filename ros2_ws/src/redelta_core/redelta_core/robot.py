@@ -212,6 +212,8 @@ class Robot:
     gravity : (3,) m/s^2 in the base frame.
     joint_names : tuple of n str.
     rod_model : 'exact' (default) or 'lumped' (comparison only).
+    parallelogram_width : (n,) m between the two rods of each parallelogram (the model does
+    not use it: both rods move alike; the MuJoCo linkage does).
     """
 
     name: str
@@ -234,9 +236,12 @@ class Robot:
     joint_names: tuple
     rod_model: str = 'exact'
     source: str = '<dict>'
+    parallelogram_width: np.ndarray = None
     _cache: dict = field(default_factory=dict, repr=False, compare=False)
 
     def __post_init__(self):
+        if self.parallelogram_width is None:     # the loader's default, for direct builds
+            object.__setattr__(self, 'parallelogram_width', np.full(self.n, 0.1))
         if self.rod_model not in _ROD_COEFFICIENTS:
             raise ValueError(f"rod_model: expected 'exact' or 'lumped', got {self.rod_model!r}")
         rod = _ROD_COEFFICIENTS[self.rod_model]

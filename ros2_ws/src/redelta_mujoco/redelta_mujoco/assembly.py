@@ -66,14 +66,15 @@ def quaternion_matrix(quat):
 
 def assemble(robot, position, velocity, width):
     """:class:`Assembly` of ``robot`` at platform ``position`` (3,) m, ``velocity`` (3,) m/s,
-    rods ``width`` m apart.  Raises UnreachableError naming the arm."""
+    rods ``width`` m apart (scalar or (n,)).  Raises UnreachableError naming the arm."""
     p = np.asarray(position, dtype=float)
     v = np.asarray(velocity, dtype=float)
     q = robot.inverse_kinematics(p)
     qdot = robot.jacobian(p) @ v
-    half = 0.5 * float(width)
+    halves = 0.5 * np.broadcast_to(np.asarray(width, dtype=float), (robot.n,))
     quats, omegas, starts, ends = [], [], [], []
     for i in range(robot.n):
+        half = float(halves[i])
         arm = rotation_z(float(robot.angles[i]))
         upper = arm @ rotation_y(float(q[i]))              # the upper arm's frame
         l1 = float(robot.upper_arm_length[i])

@@ -1,7 +1,16 @@
-"""``redelta mjcf ROBOT.yaml -o robot.xml``: the MJCF of a robot, for MuJoCo's own viewer
-(``python -m mujoco.viewer --mjcf robot.xml``; the keyframe 'assembled' holds the linkage
-assembled).  A subcommand of the ``redelta`` command (entry point group 'redelta.commands')."""
+"""Subcommands of the ``redelta`` command (entry point group 'redelta.commands'):
 
+    redelta mjcf ROBOT.yaml -o robot.xml       the MJCF, for MuJoCo's own viewer
+                                               (python -m mujoco.viewer --mjcf robot.xml; the
+                                               keyframe 'assembled' holds the linkage assembled)
+    redelta render ROBOT.yaml [--pose X Y Z] -o robot.png
+                                               a picture of the linkage at a pose, rendered by
+                                               MuJoCo (needs an OpenGL backend: MUJOCO_GL=egl,
+                                               the default here, or osmesa; without one it says
+                                               so in one line and exits 2)
+"""
+
+import os
 import sys
 from pathlib import Path
 
@@ -18,10 +27,9 @@ def register_mjcf(subparsers):
     parser.add_argument('-o', '--output', required=True, help='the MJCF file to write')
     parser.add_argument('--payload', type=float, default=0.0, help='payload mass, kg')
     parser.add_argument('--timestep', type=float, default=0.001, help='MuJoCo timestep, s')
-    parser.add_argument('--parallelogram-width', type=float,
-                        default=DEFAULT_PARALLELOGRAM_WIDTH,
-                        help=f'distance between the two rods, m (default '
-                        f'{DEFAULT_PARALLELOGRAM_WIDTH})')
+    parser.add_argument('--parallelogram-width', type=float, default=None,
+                        help="distance between the two rods, m (default: the robot YAML's "
+                        f'parallelogram_width, {DEFAULT_PARALLELOGRAM_WIDTH} if it has none)')
     parser.set_defaults(handler=write_mjcf)
 
 
@@ -44,3 +52,77 @@ def write_mjcf(args):
     print(f'wrote {path} ({robot.name}: {robot.n} arms, {2 * robot.n} rods, '
           f'{2 * robot.n} loop-closure constraints)')
     return 0
+
+
+def register_render(subparsers):
+    """Add the 'render' subcommand to the ``redelta`` parser's ``subparsers``."""
+    parser = subparsers.add_parser(
+        'render', help='a picture of the linkage at a pose (MuJoCo, OpenGL)',
+        description='Render the MuJoCo linkage of a robot YAML at a platform pose to a PNG.')
+    parser.add_argument('robot', help='robot YAML')
+    parser.add_argument('-o', '--output', required=True, help='the PNG to write')
+    parser.add_argument('--pose', type=float, nargs=3, default=[-0.1525, 0.0, -0.775],
+                        metavar=('X', 'Y', 'Z'), help='platform position, m (base frame)')
+    parser.add_argument('--size', type=int, nargs=2, default=[640, 480],
+                        metavar=('WIDTH', 'HEIGHT'), help='image size, pixels')
+    parser.set_defaults(handler=write_render)
+
+
+def write_render(args):
+    """Handler of ``redelta render``; returns the exit status."""
+    from redelta_core import RobotConfigError, UnreachableError, load_robot
+    try:
+        robot = load_robot(args.robot)
+        width, height = args.size
+        if not (16 <= width <= 4096 and 16 <= height <= 4096):
+            raise ValueError(f'--size: expected 16..4096 pixels, got {width} x {height}')
+    except (RobotConfigError, ValueError, OSError) as exc:
+        print(f'redelta render: error: {exc}', file=sys.stderr)
+        return 2
+    os.environ.setdefault('MUJOCO_GL', 'egl')     # headless; mujoco reads it when it loads
+    try:
+        import mujoco  # noqa: F401
+    except Exception as exc:       # an unknown MUJOCO_GL, a backend library missing
+        print(f"redelta render: cannot load mujoco with MUJOCO_GL={os.environ['MUJOCO_GL']!r} "
+              f'({type(exc).__name__}: {str(exc)[:120]}); set MUJOCO_GL=egl or osmesa with '
+              'its library installed (docs/mujoco.md)', file=sys.stderr)
+        return 2
+    from .simulator import MujocoDelta
+    sim = MujocoDelta(robot)
+    try:
+        sim.reset(args.pose)
+    except UnreachableError as exc:
+        print(f'redelta render: error: --pose: {exc}', file=sys.stderr)
+        return 2
+    pixels = render(sim, width, height)
+    if isinstance(pixels, str):
+        print(f'redelta render: {pixels}', file=sys.stderr)
+        return 2
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    path = Path(args.output)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    plt.imsave(path, pixels)
+    print(f'wrote {path} ({robot.name} at {list(args.pose)} m, {width} x {height})')
+    return 0
+
+
+def render(sim, width, height):
+    """The picture (height, width, 3) uint8 of ``sim``'s current state, seen from above and
+    aside; or the reason (str) when MuJoCo has no OpenGL backend here."""
+    mujoco = sim._mj
+    try:
+        renderer = mujoco.Renderer(sim.model, height, width)
+    except Exception as exc:       # no display, no EGL or OSMesa: the library says which
+        return (f'no OpenGL backend for MuJoCo ({type(exc).__name__}: {str(exc)[:120]}); set '
+                'MUJOCO_GL=egl or osmesa with its library installed (docs/mujoco.md)')
+    camera = mujoco.MjvCamera()
+    camera.lookat[:] = [0.0, 0.0, 0.5 * float(sim.position[2])]
+    camera.distance = 1.9 * float(max(sim.robot.upper_arm_length + sim.robot.forearm_length))
+    camera.azimuth, camera.elevation = 120.0, -18.0
+    try:
+        renderer.update_scene(sim.data, camera)
+        return renderer.render().copy()
+    finally:
+        renderer.close()

@@ -25,10 +25,9 @@ Pure Python: writes the XML text, needs neither MuJoCo nor rclpy.
 from xml.sax.saxutils import quoteattr
 
 import numpy as np
+from redelta_core.config import DEFAULT_PARALLELOGRAM_WIDTH
 
 from .assembly import SIDES, assemble
-
-DEFAULT_PARALLELOGRAM_WIDTH = 0.1      # m between the two rods of a parallelogram
 # Constraint softness: a time constant of 2 timesteps (the stiffest MuJoCo integrates
 # stably) and an impedance close to 1 (a nearly hard constraint).  Tuned on the loop-closure
 # violation over a pick-and-place cycle (tests/core/test_mujoco.py, docs/mujoco.md).
@@ -50,11 +49,12 @@ def arm_frame(robot, i):
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
-def build_mjcf(robot, timestep=0.001, parallelogram_width=DEFAULT_PARALLELOGRAM_WIDTH,
-               payload=0.0, joint_damping=0.0, joint_friction=0.0, reference_position=None):
+def build_mjcf(robot, timestep=0.001, parallelogram_width=None, payload=0.0,
+               joint_damping=0.0, joint_friction=0.0, reference_position=None):
     """The MJCF text (str) of ``robot``.
 
-    timestep: s of one MuJoCo step (RK4).  parallelogram_width: m between the two rods.
+    timestep: s of one MuJoCo step (RK4).  parallelogram_width: m between the two rods
+    (scalar or (n,); default the robot's, from its YAML's optional ``parallelogram_width``).
     payload: kg added to the platform.  joint_damping (N m s/rad) and joint_friction (N m,
     frictionloss) on the actuated hinges.  reference_position (3,) m: the pose the model is
     assembled in (qpos0; default the middle of the workspace below the base), which only sets
@@ -62,28 +62,34 @@ def build_mjcf(robot, timestep=0.001, parallelogram_width=DEFAULT_PARALLELOGRAM_
     assembles any pose.
     Raises ValueError for a width that is not positive and finite, or an unreachable
     reference position."""
-    if not (np.isfinite(parallelogram_width) and parallelogram_width > 0.0):
-        raise ValueError(f'parallelogram_width: expected a finite width > 0 m, got '
-                         f'{parallelogram_width!r}')
     n = robot.n
+    if parallelogram_width is None:
+        parallelogram_width = robot.parallelogram_width
+    widths = np.broadcast_to(np.asarray(parallelogram_width, dtype=float), (n,))
+    if not (np.all(np.isfinite(widths)) and np.all(widths > 0.0)):
+        raise ValueError(f'parallelogram_width: expected finite widths > 0 m, got '
+                         f'{parallelogram_width!r}')
     if reference_position is None:
         reference_position = _middle_of_reach(robot)
     p = np.asarray(reference_position, dtype=float)
-    assembly = assemble(robot, p, np.zeros(3), parallelogram_width)   # UnreachableError
-    half = 0.5 * float(parallelogram_width)
+    assembly = assemble(robot, p, np.zeros(3), widths)   # UnreachableError
     lines = [f'<mujoco model={quoteattr(robot.name)}>',
              '  <compiler angle="radian" autolimits="true"/>',
              f'  <option timestep="{float(timestep):.17g}" integrator="RK4" '
              f'gravity="{_v(robot.gravity)}">',
              '    <flag contact="disable" energy="enable"/>',
              '  </option>',
+             '  <visual><headlight ambient="0.35 0.35 0.35" diffuse="0.5 0.5 0.5"/></visual>',
+             '  <asset><texture type="skybox" builtin="gradient" rgb1="1 1 1" '
+             'rgb2="0.78 0.82 0.88" width="64" height="64"/></asset>',
              '  <default>',
              f'    <equality solref="{2.0 * float(timestep):.17g} 1" solimp="{_v(SOLIMP)}"/>',
              '    <geom contype="0" conaffinity="0" density="0"/>',
              '  </default>',
              '  <worldbody>',
              '    <geom name="base" type="cylinder" pos="0 0 0.01" '
-             f'size="{float(np.max(robot.base_radius)) * 1.15:.6g} 0.01" rgba="0.4 0.4 0.45 1"/>']
+             f'size="{float(np.max(robot.base_radius)) * 1.15:.6g} 0.01" rgba="0.4 0.4 0.45 1"/>',
+             '    <light pos="0.5 -0.5 1.0" dir="-0.4 0.4 -1" diffuse="0.6 0.6 0.6"/>']
     equalities, actuators = [], []
     for i in range(n):
         rot = arm_frame(robot, i)
@@ -95,6 +101,7 @@ def build_mjcf(robot, timestep=0.001, parallelogram_width=DEFAULT_PARALLELOGRAM_
         half_angle = 0.5 * float(robot.angles[i])
         arm_quat = (np.cos(half_angle), 0.0, 0.0, np.sin(half_angle))
         name = robot.joint_names[i]
+        half = 0.5 * float(widths[i])
         lines += [
             f'    <body name="upper_arm_{i}" pos="{_v(base_joint)}" quat="{_v(arm_quat)}">',
             f'      <joint name={quoteattr(name)} type="hinge" axis="0 1 0" '
@@ -119,7 +126,7 @@ def build_mjcf(robot, timestep=0.001, parallelogram_width=DEFAULT_PARALLELOGRAM_
                 f'          <inertial pos="0 0 {0.5 * l2:.17g}" '
                 f'mass="{max(m_r, POINT_INERTIA):.17g}" '
                 f'diaginertia="{_v([transverse, transverse, transverse * ROD_AXIAL_INERTIA])}"/>',
-                f'          <geom type="capsule" fromto="0 0 0 0 0 {l2:.17g}" size="0.006" '
+                f'          <geom type="capsule" fromto="0 0 0 0 0 {l2:.17g}" size="0.008" '
                 'rgba="0.2 0.2 0.2 1"/>',
                 f'          <site name="{rod}_end" pos="0 0 {l2:.17g}" size="0.004"/>',
                 '        </body>',
@@ -141,7 +148,8 @@ def build_mjcf(robot, timestep=0.001, parallelogram_width=DEFAULT_PARALLELOGRAM_
     for i in range(n):
         rot = arm_frame(robot, i)
         for side, sign in zip('ab', SIDES):
-            site = rot @ np.array([float(robot.platform_radius[i]), sign * half, 0.0])
+            site = rot @ np.array([float(robot.platform_radius[i]), sign * 0.5 * widths[i],
+                                   0.0])
             lines.append(f'      <site name="platform_{i}{side}" pos="{_v(site)}" size="0.004"/>')
     lines += ['    </body>', '  </worldbody>', '  <equality>', *equalities, '  </equality>',
               '  <actuator>', *actuators, '  </actuator>',

@@ -17,7 +17,7 @@ between a rod's end and its attachment on the platform.
 import numpy as np
 
 from .assembly import assemble
-from .mjcf import DEFAULT_PARALLELOGRAM_WIDTH, assembled_qpos, build_mjcf
+from .mjcf import assembled_qpos, build_mjcf
 
 
 def _mujoco():
@@ -35,11 +35,11 @@ class MujocoDelta:
     dt: s per :meth:`step`.  substeps: MuJoCo steps per step.  payload: kg added to the
     platform (unknown to a controller that uses ``robot``).  viscous_friction (N m s/rad)
     and coulomb_friction (N m) on the actuated joints.  parallelogram_width: m between the
-    two rods of an arm.
+    two rods of an arm (scalar or (n,); default the robot YAML's).
     """
 
     def __init__(self, robot, dt=0.001, substeps=1, payload=0.0, viscous_friction=0.0,
-                 coulomb_friction=0.0, parallelogram_width=DEFAULT_PARALLELOGRAM_WIDTH):
+                 coulomb_friction=0.0, parallelogram_width=None):
         if not (np.isfinite(dt) and dt > 0.0):
             raise ValueError(f'dt: expected a finite step > 0 s, got {dt!r}')
         if int(substeps) < 1:
@@ -49,7 +49,9 @@ class MujocoDelta:
         self.robot = robot
         self.dt = float(dt)
         self.substeps = int(substeps)
-        self.width = float(parallelogram_width)
+        self.width = np.broadcast_to(np.asarray(
+            robot.parallelogram_width if parallelogram_width is None else parallelogram_width,
+            dtype=float), (robot.n,)).copy()
         self._xml = build_mjcf(robot, self.dt / self.substeps, self.width, payload,
                                viscous_friction, coulomb_friction)
         self.model = mujoco.MjModel.from_xml_string(self._xml)
