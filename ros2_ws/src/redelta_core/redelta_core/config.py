@@ -23,13 +23,12 @@ import numpy as np
 import yaml
 
 from .errors import RobotConfigError
-from .robot import Robot
+from .robot import DEFAULT_PARALLELOGRAM_WIDTH, Robot
 
 GEOMETRY_KEYS = ('base_radius', 'platform_radius', 'upper_arm_length', 'forearm_length')
 # Optional: the distance between the two rods of a parallelogram, m.  The model does not need
 # it (both rods move alike); the MuJoCo linkage places the rods with it (docs/mujoco.md).
 OPTIONAL_GEOMETRY_KEYS = ('parallelogram_width',)
-DEFAULT_PARALLELOGRAM_WIDTH = 0.1
 ARM_INERTIA_KEYS = ('upper_arm_mass', 'upper_arm_com', 'upper_arm_inertia', 'forearm_rod_mass',
                     'elbow_mass')
 INERTIA_KEYS = ('platform_mass',) + ARM_INERTIA_KEYS

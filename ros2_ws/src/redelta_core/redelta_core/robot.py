@@ -50,6 +50,9 @@ from .errors import UnreachableError
 from .linalg3 import solve3
 
 
+# m between the two rods of a parallelogram when the YAML gives none (docs/config.md).
+DEFAULT_PARALLELOGRAM_WIDTH = 0.1
+
 # Kinetic-energy coefficients of one parallelogram (two rods of mass m_r each), expressed as
 # multiples of m_r:  T_rods = 1/2 PLATFORM |C'|^2 + 1/2 ELBOW |B'|^2 + CROSS (B' . C').
 # Exact: each uniform rod has T = (m_r / 6)(|B'|^2 + |C'|^2 + B' . C'), so two rods give
@@ -241,7 +244,8 @@ class Robot:
 
     def __post_init__(self):
         if self.parallelogram_width is None:     # the loader's default, for direct builds
-            object.__setattr__(self, 'parallelogram_width', np.full(self.n, 0.1))
+            object.__setattr__(self, 'parallelogram_width',
+                               np.full(self.n, DEFAULT_PARALLELOGRAM_WIDTH))
         if self.rod_model not in _ROD_COEFFICIENTS:
             raise ValueError(f"rod_model: expected 'exact' or 'lumped', got {self.rod_model!r}")
         rod = _ROD_COEFFICIENTS[self.rod_model]
