@@ -279,3 +279,32 @@ def test_redelta_render_writes_a_picture_or_says_why_not(tmp_path, backend):
         assert 'MUJOCO_GL' in done.stderr and len(done.stderr.strip().splitlines()) == 1
     if backend == 'no_such_backend':
         assert done.returncode == 2
+
+
+def test_frames_of_recorded_poses(tmp_path):
+    """The demo's --frames: one PNG every EVERY recorded poses (NaN rows, samples the monitor
+    lost, are skipped), or the reason when there is no OpenGL backend.  In a process of its
+    own: MuJoCo picks its backend (MUJOCO_GL) when it is first imported."""
+    import os
+    import subprocess
+    import sys
+    script = (
+        'import sys, numpy as np\n'
+        'from redelta_core import load_robot\n'
+        'from redelta_mujoco.cli import render_frames\n'
+        f'robot = load_robot({str(ROBOT_FILES[0])!r})\n'
+        'poses = np.tile([-0.1525, 0.0, -0.775], (10, 1)) + np.linspace(0, 0.05, 10)[:, None]\n'
+        'poses[4] = np.nan\n'
+        f'written, problem = render_frames(robot, poses, {str(tmp_path / "frames")!r}, '
+        'every=2, size=(64, 48))\n'
+        'print(written, problem)\n')
+    done = subprocess.run([sys.executable, '-c', script], capture_output=True, text=True,
+                          env=dict(os.environ, MUJOCO_GL='egl'), timeout=120)
+    assert done.returncode == 0, done.stderr
+    written, problem = done.stdout.split(' ', 1)
+    if problem.strip() == 'None':
+        assert int(written) == 4                     # rows 0, 2, 6, 8 (4 is NaN)
+        assert sorted(p.name for p in (tmp_path / 'frames').iterdir()) == [
+            f'frame_{k:04d}.png' for k in range(4)]
+    else:
+        assert int(written) == 0 and 'OpenGL' in problem, problem

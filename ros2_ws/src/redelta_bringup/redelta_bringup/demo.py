@@ -45,6 +45,10 @@ def parse_args(argv):
     parser.add_argument('--no-bag', action='store_true',
                         help='do not record the run as a rosbag2 bag (default: <output>/bag)')
     parser.add_argument('--timeout', type=float, default=120.0, help='wall-time limit, s')
+    parser.add_argument('--frames', type=int, default=0, metavar='EVERY',
+                        help='also render the recorded platform poses with MuJoCo, one PNG '
+                        'every EVERY steps, to <output>/frames/ (needs an OpenGL backend, '
+                        'docs/mujoco.md; 0: none)')
     parser.add_argument('--plant-engine', default='model', choices=('model', 'mujoco'),
                         help="the plant's simulator: redelta_core's model or the linkage in "
                         'MuJoCo (docs/mujoco.md)')
@@ -236,6 +240,18 @@ def summary(report):
     return '\n'.join(lines)
 
 
+def write_frames(robot, poses, folder, every):
+    """Render the recorded poses (redelta_mujoco); the line to print."""
+    try:
+        from redelta_mujoco.cli import render_frames
+    except ImportError as exc:
+        return f'demo: no frames: redelta_mujoco is not installed ({exc})'
+    written, problem = render_frames(robot, poses, folder, every)
+    if problem:
+        return f'demo: {written} frames in {folder}, then none: {problem}'
+    return f'demo: {written} frames in {folder}'
+
+
 def main(argv=None):
     args = parse_args(sys.argv[1:] if argv is None else argv)
     isolate_ros_environment()
@@ -289,6 +305,8 @@ def main(argv=None):
     report['options'] = vars(args)
     write_outputs(out, run, robot, report, t, error)
     print(summary(report))
+    if args.frames > 0:
+        print(write_frames(robot, run.pose, out / 'frames', args.frames))
     print(f'demo: wrote {out}/report.json, path.png, tracking_error.png, torques.png, '
           'timeseries.npz/.csv, logs/' + ('' if args.no_bag else ', bag/'))
     return 0

@@ -126,3 +126,34 @@ def render(sim, width, height):
         return renderer.render().copy()
     finally:
         renderer.close()
+
+
+def render_frames(robot, positions, folder, every=100, size=(480, 360)):
+    """PNG frames of the linkage at ``positions`` ((k, 3) m, e.g. the platform poses a run
+    recorded; NaN rows skipped), one every ``every`` rows, as folder/frame_0000.png, ...
+    Returns (frames written, None) or (0, the reason when MuJoCo has no OpenGL backend)."""
+    import numpy as np
+    os.environ.setdefault('MUJOCO_GL', 'egl')
+    try:
+        import mujoco  # noqa: F401
+    except Exception as exc:
+        return 0, (f'cannot load mujoco for OpenGL rendering ({type(exc).__name__}: '
+                   f'{str(exc)[:100]})')
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    from .simulator import MujocoDelta
+    sim = MujocoDelta(robot)
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    written = 0
+    for row in np.asarray(positions, dtype=float)[::max(int(every), 1)]:
+        if not np.all(np.isfinite(row)):
+            continue
+        sim.reset(row)
+        pixels = render(sim, *size)
+        if isinstance(pixels, str):
+            return written, pixels
+        plt.imsave(folder / f'frame_{written:04d}.png', pixels)
+        written += 1
+    return written, None
