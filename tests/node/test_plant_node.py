@@ -144,12 +144,18 @@ def test_bad_start_parameters_exit_cleanly(tmp_path, override, why):
     assert_startup_error(start_node('plant', tmp_path, [override]), why)
 
 
-def test_real_time_safe_stop(ros_node, io, tmp_path):
+@pytest.mark.parametrize('engine', ['model', 'mujoco'])
+def test_real_time_safe_stop(ros_node, io, tmp_path, engine):
+    """Real time, on either engine: without commands the safe stop holds the platform;
+    fresh commands end it."""
+    if engine == 'mujoco':
+        pytest.importorskip('mujoco')
     states, poses, pub, diags = io
     states.clear()
     poses.clear()
-    plant = start_node('plant', tmp_path, ['lockstep:=false', 'command_timeout:=0.02'],
-                       label='plant_rt')
+    diags.statuses.clear()
+    plant = start_node('plant', tmp_path, ['lockstep:=false', 'command_timeout:=0.02',
+                                           f'engine:={engine}'], label=f'plant_rt_{engine}')
     procs = [plant]
     try:
         spin_until(ros_node, lambda: diags.find('plant', 'safe stop'), 20.0,
