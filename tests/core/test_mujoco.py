@@ -308,3 +308,25 @@ def test_frames_of_recorded_poses(tmp_path):
             f'frame_{k:04d}.png' for k in range(4)]
     else:
         assert int(written) == 0 and 'OpenGL' in problem, problem
+
+
+def test_viscous_friction_acts_alike_on_both_engines():
+    """Joint viscous friction b (N m s/rad): MuJoCo's joint damping and the model plant's
+    -b qdot are the same torque, so both plants coast alike; without friction they coast
+    farther."""
+    from redelta_core.simulation import Friction, PlantSimulator
+    from redelta_mujoco.plant import MujocoPlant
+    robot = load_robot(next(path for path in ROBOT_FILES if path.stem == '4n-3'))
+    start = np.array([-0.1525, 0.0, -0.775])
+    hold = np.linalg.pinv(robot.jacobian(start).T) @ robot.gravity_wrench(start)
+    moved = {}
+    for b in (0.0, 5.0):
+        plants = [engine(robot, 1e-3, start, velocity=[0.5, 0.0, 0.0],
+                         friction=Friction(b, 0.0)) for engine in (PlantSimulator, MujocoPlant)]
+        for plant in plants:
+            for _ in range(150):
+                plant.step(hold)
+        model, mj = plants
+        assert np.linalg.norm(mj.position - model.position) < 1e-5, b
+        moved[b] = float(np.linalg.norm(model.position - start))
+    assert moved[5.0] < 0.9 * moved[0.0]
