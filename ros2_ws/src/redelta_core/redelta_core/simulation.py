@@ -44,6 +44,36 @@ class Measurement:
     effort: np.ndarray
 
 
+def failed_mask(n, indices):
+    """(n,) bool, True for the actuators ``indices``."""
+    failed = np.zeros(n, dtype=bool)
+    failed[list(indices)] = True
+    return failed
+
+
+def applied_torque(robot, tau, failed):
+    """Torque the actuators really apply for a command ``tau`` (n,) N m: non-finite -> 0,
+    saturated at ``robot``'s limits, ``failed`` (n,) bool actuators 0.  Returns (applied,
+    limited mask: saturated or non-finite).  Shared by every plant engine."""
+    raw = np.asarray(tau, dtype=float)
+    finite = np.isfinite(raw)
+    tau = np.where(finite, raw, 0.0)
+    applied = np.clip(tau, robot.torque_min, robot.torque_max)
+    saturated = (applied != tau) | ~finite
+    applied[failed] = 0.0
+    return applied, saturated
+
+
+def sensor_reading(rng, q, qdot, effort, position_noise, velocity_noise):
+    """:class:`Measurement` of q (n,) rad and qdot (n,) rad/s with seeded Gaussian noise of
+    those standard deviations from ``rng`` (position first), and a copy of ``effort``."""
+    if position_noise > 0.0:
+        q = q + rng.normal(0.0, position_noise, q.shape)
+    if velocity_noise > 0.0:
+        qdot = qdot + rng.normal(0.0, velocity_noise, qdot.shape)
+    return Measurement(q, qdot, np.array(effort, dtype=float))
+
+
 class PlantSimulator:
     """Fixed-step RK4 integration of the robot's forward dynamics under zero-order-hold torque.
 
@@ -86,21 +116,12 @@ class PlantSimulator:
 
     def set_failed(self, indices):
         """Actuators ``indices`` stop producing torque (others recover)."""
-        failed = np.zeros(self.robot.n, dtype=bool)
-        failed[list(indices)] = True
-        self.failed = failed
+        self.failed = failed_mask(self.robot.n, indices)
 
     def limit(self, tau):
-        """Torque the actuators really apply for a command ``tau`` (n,): non-finite -> 0,
-        saturated at the plant's limits, failed actuators 0.  Returns (applied, limited mask:
-        saturated or non-finite)."""
-        raw = np.asarray(tau, dtype=float)
-        finite = np.isfinite(raw)
-        tau = np.where(finite, raw, 0.0)
-        applied = np.clip(tau, self.robot.torque_min, self.robot.torque_max)
-        saturated = (applied != tau) | ~finite
-        applied[self.failed] = 0.0
-        return applied, saturated
+        """Torque the actuators really apply for a command ``tau`` (n,)
+        (:func:`applied_torque`); returns (applied, limited mask)."""
+        return applied_torque(self.robot, tau, self.failed)
 
     def acceleration(self, p, v, tau, external_force=None):
         """pddot (3,) m/s^2 at (p (3,) m, v (3,) m/s) with applied torque tau (n,) N m plus
@@ -169,12 +190,8 @@ class PlantSimulator:
         dynamics = self.robot.point_dynamics(self.position, self.velocity)
         # the next step's first RK4 stage is at this same state: keep its terms
         self._measured = (self.position.tolist(), self.velocity.tolist(), dynamics.terms)
-        q, qdot = dynamics.q, dynamics.joint_velocities
-        if self.position_noise > 0.0:
-            q = q + self._rng.normal(0.0, self.position_noise, q.shape)
-        if self.velocity_noise > 0.0:
-            qdot = qdot + self._rng.normal(0.0, self.velocity_noise, qdot.shape)
-        return Measurement(q, qdot, self.applied.copy())
+        return sensor_reading(self._rng, dynamics.q, dynamics.joint_velocities, self.applied,
+                              self.position_noise, self.velocity_noise)
 
     def kinetic_energy(self):
         """T = 1/2 v^T M(p) v, J."""

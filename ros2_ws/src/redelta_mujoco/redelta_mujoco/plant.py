@@ -14,7 +14,7 @@ Differences from the model plant, by construction:
 import numpy as np
 
 from redelta_core import UnreachableError
-from redelta_core.simulation import Measurement
+from redelta_core.simulation import applied_torque, failed_mask, sensor_reading
 
 from .simulator import MujocoDelta
 
@@ -62,20 +62,11 @@ class MujocoPlant:
         return self.sim.velocity
 
     def set_failed(self, indices):
-        failed = np.zeros(self.robot.n, dtype=bool)
-        failed[list(indices)] = True
-        self.failed = failed
+        self.failed = failed_mask(self.robot.n, indices)
 
     def limit(self, tau):
-        """(applied, limited) as PlantSimulator.limit: non-finite -> 0, saturated at the
-        limits, failed actuators 0."""
-        raw = np.asarray(tau, dtype=float)
-        finite = np.isfinite(raw)
-        tau = np.where(finite, raw, 0.0)
-        applied = np.clip(tau, self.robot.torque_min, self.robot.torque_max)
-        saturated = (applied != tau) | ~finite
-        applied[self.failed] = 0.0
-        return applied, saturated
+        """(applied, limited) as the model plant's (:func:`applied_torque`)."""
+        return applied_torque(self.robot, tau, self.failed)
 
     def step(self, tau, external_force=None):
         """Advance dt with ``tau`` (n,) N m held, plus ``external_force`` (3,) N on the
@@ -106,12 +97,9 @@ class MujocoPlant:
     def measure(self):
         """q (n,) rad and qdot (n,) rad/s of the actuated joints (with the seeded noise) and
         the torque applied during the last step."""
-        q, qdot = self.sim.joint_positions(), self.sim.joint_velocities()
-        if self.position_noise > 0.0:
-            q = q + self._rng.normal(0.0, self.position_noise, q.shape)
-        if self.velocity_noise > 0.0:
-            qdot = qdot + self._rng.normal(0.0, self.velocity_noise, qdot.shape)
-        return Measurement(q, qdot, self.applied.copy())
+        return sensor_reading(self._rng, self.sim.joint_positions(),
+                              self.sim.joint_velocities(), self.applied,
+                              self.position_noise, self.velocity_noise)
 
     def kinetic_energy(self):
         return self.sim.energy()[0]
