@@ -174,10 +174,6 @@ def read_vector3(vec, field):
     return _finite((vec.x, vec.y, vec.z), field)
 
 
-def set_vector3(vec, values):
-    vec.x, vec.y, vec.z = float(values[0]), float(values[1]), float(values[2])
-
-
 def read_wrench(msg, field='wrench'):
     """geometry_msgs/WrenchStamped in the base frame -> force (3,) N.  The torque part must be
     finite too (the platform only translates, so a torque does nothing and is ignored)."""
