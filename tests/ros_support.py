@@ -52,7 +52,8 @@ class NodeProcess(chain.NodeProcess):
 
 def spin_until(node, predicate, timeout, what='condition', processes=()):
     """Spin ``node`` until ``predicate()`` is true; raise TimeoutError naming ``what`` after
-    ``timeout`` s (wall clock), or RuntimeError as soon as one of ``processes`` died."""
+    ``timeout`` s (wall clock) with the end of each of ``processes``' output, or RuntimeError
+    as soon as one of them died."""
     import rclpy
     deadline = time.monotonic() + timeout
     while not predicate():
@@ -61,5 +62,6 @@ def spin_until(node, predicate, timeout, what='condition', processes=()):
                 raise RuntimeError(f'{proc.label} exited with {proc.process.returncode} while '
                                    f'waiting for {what}:\n{proc.output()[-3000:]}')
         if time.monotonic() > deadline:
-            raise TimeoutError(f'no {what} within {timeout} s')
+            logs = ''.join(f'\n--- {proc.label}:\n{proc.output()[-2000:]}' for proc in processes)
+            raise TimeoutError(f'no {what} within {timeout} s{logs}')
         rclpy.spin_once(node, timeout_sec=0.05)

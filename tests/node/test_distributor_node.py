@@ -288,7 +288,9 @@ def test_real_time_reports_a_short_state_stream_starting_and_stopping(ros_node, 
     from sensor_msgs.msg import JointState
     from redelta_nodes import qos
     # state_timeout 0.2 s: a loaded machine may deliver a state that much after its stamp
-    # (older ones are dropped as stale); the stream is still shorter than the status period
+    # (older ones are dropped as stale); the stream is still shorter than the status period.
+    # A machine that stalls the node longer than that drops every state of 0.15 s as stale,
+    # so the stream goes on until the node has seen a fresh one (within the deadline).
     pubs, proc = distributor_in(ros_node, tmp_path, 'rts', qos.stream(False),
                                 qos.control(False), ['lockstep:=false', 'state_timeout:=0.2'])
     q = ROBOT.inverse_kinematics(P_REF).tolist()
@@ -298,7 +300,9 @@ def test_real_time_reports_a_short_state_stream_starting_and_stopping(ros_node, 
         spin_until(ros_node, lambda: 'no joint_states for more than' in proc.output(), 10.0,
                    'stale before the first state', [proc])
         end = time.monotonic() + 0.15
-        while time.monotonic() < end:
+        deadline = time.monotonic() + 10.0
+        while time.monotonic() < end or 'joint_states fresh again' not in proc.output():
+            assert time.monotonic() < deadline, f'no fresh state within 10 s:\n{proc.output()}'
             state = JointState(name=list(ROBOT.joint_names), position=q,
                                velocity=[0.0] * ROBOT.n, effort=[0.0] * ROBOT.n)
             state.header.stamp.sec, state.header.stamp.nanosec = divmod(time.time_ns(), 10**9)

@@ -309,23 +309,21 @@ def test_real_time_supervision_drops_states_of_no_pose(ros_node, tmp_path):
     bad_offset[0] = 0.4                         # arm 0 off by 0.4 rad: no pose has these
 
     def following(now):
-        """The platform where the reference is at ``now`` (linear between the two
-        references around it): a platform that follows exactly."""
-        stamps = sorted(refs)
-        below = [t for t in stamps if t <= now]
-        above = [t for t in stamps if t > now]
-        if not below or not above:
-            return start if not below else np.array(refs[below[-1]])
-        t0, t1 = below[-1], above[0]
-        w = (now - t0) / (t1 - t0)
-        return (1 - w) * np.array(refs[t0]) + w * np.array(refs[t1])
+        """The newest reference stamped at or before ``now``, as (stamp ns, position): a state
+        of that stamp at that position follows exactly, however far apart a stalled node
+        published the references (interpolating between them would not)."""
+        stamps = [t for t in refs if t <= now]
+        if not stamps:
+            return now, start
+        stamp = max(stamps)
+        return stamp, np.array(refs[stamp])
 
     def send(bad):
-        now = time.time_ns()
-        q = ROBOT.inverse_kinematics(following(now)) + (bad_offset if bad else 0.0)
+        stamp, p = following(time.time_ns())
+        q = ROBOT.inverse_kinematics(p) + (bad_offset if bad else 0.0)
         msg = JointState(name=list(ROBOT.joint_names), position=q.tolist(),
                          velocity=[0.0] * ROBOT.n)
-        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(now, 10**9)
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp, 10**9)
         states.publish(msg)
 
     def pump(seconds, until, alternate=False):
