@@ -16,6 +16,8 @@ import json
 import time
 
 import numpy as np
+import pytest
+import yaml
 from conftest import CONFIG
 from ros_support import REAL_TIME_OVERRIDES, REAL_TIME_RATE
 
@@ -25,6 +27,9 @@ ROBOT_PATH = CONFIG / 'robots' / '4n-3.yaml'
 TASK = CONFIG / 'tasks' / 'pick_and_place.yaml'
 RATE = REAL_TIME_RATE
 TIMEOUT = REAL_TIME_OVERRIDES['plant']['command_timeout']
+# the trajectory's plan begins this long after a controller commands (its lookahead, s)
+PLAN_LEAD = yaml.safe_load((CONFIG / 'nodes' / 'trajectory.yaml').read_text())[
+    '/**']['ros__parameters']['lookahead'] / RATE
 
 
 class Scenario:
@@ -241,27 +246,44 @@ def test_plant_killed_and_restarted(tmp_path):
 
 def restarted_start(log_path):
     """(the pose the restarted trajectory logged it started from (3,) m, the system-clock
-    stamp of its first hold for a fault after that or inf) from its log."""
+    stamp of the end of its wait for a controller, of its first hold for a fault after that
+    or inf) from its log."""
     import re
     text = log_path.read_text()
     start = text.rindex('starting from the measured pose')
     pose = np.array(json.loads(re.search(r'\[[^\]]*\]', text[start:]).group(0)))
-    hold = float('inf')
+    stamps = {'waited': float('inf'), 'hold': float('inf')}
     for line in text[start:].splitlines():
+        stamp = re.search(r'\[(\d+\.\d+)\]', line)
+        if 'hold ended: a controller commands' in line and stamps['waited'] == float('inf'):
+            stamps['waited'] = float(stamp.group(1))
         if 'holding at the measured pose' in line and 'waiting for a controller' not in line:
-            hold = float(re.search(r'\[(\d+\.\d+)\]', line).group(1))
+            stamps['hold'] = float(stamp.group(1))
             break
-    return pose, hold
+    return pose, stamps['waited'], stamps['hold']
 
 
 def test_trajectory_killed_and_restarted(tmp_path):
-    run, _, restarted = kill_and_restart(tmp_path, 'trajectory', 1.0)
-    ref_t, ref = series(run, 'reference')
-    new = ref_t > restarted
-    assert new.sum() > RATE, new.sum()
+    # The recording must begin with the restarted node's references at its start pose: those
+    # stamped before its plan begins, a lead after its wait for a controller ended.  A loaded
+    # machine can delay the recorder's discovery of the new publisher by seconds, and what it
+    # missed cannot be checked, so such a run is repeated (at most 3 times).
+    for attempt in range(3):
+        folder = tmp_path / f'attempt{attempt}'
+        folder.mkdir()
+        run, _, restarted = kill_and_restart(folder, 'trajectory', 1.0)
+        ref_t, ref = series(run, 'reference')
+        new = ref_t > restarted
+        assert new.sum() > RATE, new.sum()
+        started_at, waited_t, hold_t = restarted_start(folder / 'logs' / 'trajectory.log')
+        if ref_t[new][0] < waited_t + PLAN_LEAD:
+            break
+        print(f'attempt {attempt}: the recording begins {ref_t[new][0] - waited_t:.3f} s '
+              'after the restarted node\'s wait for a controller ended; again')
+    else:
+        pytest.fail('the recorder missed the restarted node\'s first references 3 times')
     first_t, first = ref_t[new][0], ref[new][0]
     # the first reference is the pose the node measured when it started (logged to 1 um) ...
-    started_at, hold_t = restarted_start(tmp_path / 'logs' / 'trajectory.log')
     step = float(np.linalg.norm(first - started_at))
     # ... which is where the platform was (it stands in the plant's safe stop meanwhile)
     pose_t, pose = series(run, 'pose')
@@ -271,14 +293,14 @@ def test_trajectory_killed_and_restarted(tmp_path):
     smooth = new & (ref_t < hold_t)
     jumps = np.linalg.norm(np.diff(ref[smooth], axis=0), axis=1) / np.maximum(
         np.diff(ref_t[smooth]), 1e-9)
-    np.savez(tmp_path / 'series.npz', ref_t=ref_t, ref=ref, pose_t=pose_t, pose=pose,
+    np.savez(folder / 'series.npz', ref_t=ref_t, ref=ref, pose_t=pose_t, pose=pose,
              restarted=restarted, started_at=started_at, hold_t=hold_t)
-    report(tmp_path, {'first_reference_to_logged_start_mm': step * 1e3,
-                      'first_reference_after_restart_s': float(first_t - restarted),
-                      'first_reference_to_platform_pose_mm': platform * 1e3,
-                      'max_reference_speed_after_restart_m_s': float(np.max(jumps)),
-                      'smooth_span_s': float(ref_t[smooth][-1] - first_t),
-                      'hold_after_restart': bool(hold_t < float('inf'))})
+    report(folder, {'first_reference_to_logged_start_mm': step * 1e3,
+                    'first_reference_after_restart_s': float(first_t - restarted),
+                    'first_reference_to_platform_pose_mm': platform * 1e3,
+                    'max_reference_speed_after_restart_m_s': float(np.max(jumps, initial=0.0)),
+                    'smooth_span_s': float(ref_t[smooth][-1] - first_t) if smooth.any() else 0.0,
+                    'hold_after_restart': bool(hold_t < float('inf'))})
     assert step < 1e-6, step
     assert jumps.size > RATE // 5, jumps.size            # at least 0.2 s of them
     assert np.max(jumps) < 2.5, np.max(jumps)            # the task's 2 m/s limit
