@@ -131,7 +131,7 @@ def test_capability_is_monotone_in_the_torque_limits(name, data, gravity):
 PER_ARM = ('angles', 'base_radius', 'platform_radius', 'upper_arm_length', 'forearm_length',
            'upper_arm_mass', 'upper_arm_com', 'upper_arm_inertia', 'forearm_rod_mass',
            'elbow_mass', 'torque_max', 'torque_min', 'torque_constant', 'winding_resistance',
-           'parallelogram_width')
+           'parallelogram_width', 'velocity_max')
 
 
 def test_relabelling_permutes_every_per_arm_field_completeness(name):

@@ -86,6 +86,10 @@ BAD_FILES = [
      r'geometry\.upper_arm_length: must be finite'),
     ('nan length', _set('geometry', 'base_radius', value=math.nan),
      r'geometry\.base_radius: must be finite'),
+    ('zero velocity limit', _set('arms', 2, 'velocity_max', value=0.0),
+     r'arms\[2\]\.velocity_max: must be > 0'),
+    ('velocity limit not a number', _set('arms', 0, 'velocity_max', value='fast'),
+     r'arms\[0\]\.velocity_max: expected a number'),
     ('zero parallelogram width', _set('geometry', 'parallelogram_width', value=0.0),
      r'geometry\.parallelogram_width: must be > 0'),
     ('arm parallelogram width not a number', _set('arms', 1, 'parallelogram_width', value='x'),
@@ -156,6 +160,15 @@ def test_per_arm_override_and_optional_keys(valid):
     np.testing.assert_array_equal(robot.upper_arm_length, [0.4, 0.45, 0.4, 0.4])
     np.testing.assert_array_equal(robot.torque_min, [-100.0, -100.0, -40.0, -100.0])
     assert robot.joint_names[0] == 'shoulder_a'
+
+
+def test_velocity_max_is_optional_per_arm(valid):
+    assert np.all(np.isinf(load_robot(valid(lambda data: None)).velocity_max))
+
+    def limit(data):
+        data['arms'][3]['velocity_max'] = 12.5
+    got = load_robot(valid(limit)).velocity_max
+    assert got[3] == 12.5 and np.all(np.isinf(got[:3]))
 
 
 def test_parallelogram_width_is_optional_shared_or_per_arm(valid):

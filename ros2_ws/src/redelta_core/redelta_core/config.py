@@ -11,9 +11,10 @@ Schema (SI units; docs/config.md has the full description)::
               upper_arm_inertia: 0.12, forearm_rod_mass: 0.12, elbow_mass: 0.15}
     gravity: [0.0, 0.0, -9.81]
 
-Per arm, optional: ``torque_min`` (default -torque_max), ``joint_name`` (default
-``arm_<i+1>_joint``) and any geometry or inertia key except ``platform_mass`` to override the
-shared value for that arm.  Every error names the file and the key.
+Per arm, optional: ``torque_min`` (default -torque_max), ``velocity_max`` (rad/s, the joint
+speed limit; default none), ``joint_name`` (default ``arm_<i+1>_joint``) and any geometry or
+inertia key except ``platform_mass`` to override the shared value for that arm.  Every error
+names the file and the key.
 """
 
 import math
@@ -33,7 +34,8 @@ ARM_INERTIA_KEYS = ('upper_arm_mass', 'upper_arm_com', 'upper_arm_inertia', 'for
                     'elbow_mass')
 INERTIA_KEYS = ('platform_mass',) + ARM_INERTIA_KEYS
 ACTUATOR_KEYS = ('angle', 'torque_max', 'torque_constant', 'winding_resistance')
-OPTIONAL_ARM_KEYS = (('torque_min', 'joint_name') + GEOMETRY_KEYS + OPTIONAL_GEOMETRY_KEYS
+OPTIONAL_ARM_KEYS = (('torque_min', 'velocity_max', 'joint_name') + GEOMETRY_KEYS
+                     + OPTIONAL_GEOMETRY_KEYS
                      + ARM_INERTIA_KEYS)
 TOP_LEVEL_KEYS = ('name', 'arms', 'geometry', 'inertia', 'gravity')
 ANGLE_TOLERANCE = 1e-9
@@ -98,7 +100,7 @@ def robot_from_dict(data, source='<dict>', rod_model='exact'):
 
     columns = {key: [] for key in ACTUATOR_KEYS + ('torque_min',) + GEOMETRY_KEYS
                + OPTIONAL_GEOMETRY_KEYS + ARM_INERTIA_KEYS}
-    joint_names = []
+    joint_names, velocity_max = [], []
     for index, arm in enumerate(arms):
         where = f'arms[{index}]'
         arm = _mapping(source, where, arm)
@@ -113,6 +115,8 @@ def robot_from_dict(data, source='<dict>', rod_model='exact'):
         if t_min > 0.0:
             raise RobotConfigError(source, f'{where}.torque_min', f'must be <= 0, got {t_min}')
         columns['torque_min'].append(t_min)
+        velocity_max.append(_number(source, f'{where}.velocity_max', arm['velocity_max'],
+                                    positive=True) if 'velocity_max' in arm else math.inf)
         columns['torque_constant'].append(
             _number(source, f'{where}.torque_constant', arm['torque_constant'], positive=True))
         columns['winding_resistance'].append(
@@ -170,6 +174,7 @@ def robot_from_dict(data, source='<dict>', rod_model='exact'):
         winding_resistance=np.array(columns['winding_resistance']),
         gravity=gravity,
         joint_names=tuple(joint_names),
+        velocity_max=np.array(velocity_max),
         rod_model=rod_model,
         source=str(source),
     )

@@ -217,6 +217,8 @@ class Robot:
     rod_model : 'exact' (default) or 'lumped' (comparison only).
     parallelogram_width : (n,) m between the two rods of each parallelogram (the model does
     not use it: both rods move alike; the MuJoCo linkage does).
+    velocity_max : (n,) rad/s joint speed limits (inf: none), honoured by the time-optimal
+    cycle (:mod:`redelta_core.time_optimal`).
     """
 
     name: str
@@ -240,12 +242,15 @@ class Robot:
     rod_model: str = 'exact'
     source: str = '<dict>'
     parallelogram_width: np.ndarray = None
+    velocity_max: np.ndarray = None
     _cache: dict = field(default_factory=dict, repr=False, compare=False)
 
     def __post_init__(self):
         if self.parallelogram_width is None:     # the loader's default, for direct builds
             object.__setattr__(self, 'parallelogram_width',
                                np.full(self.n, DEFAULT_PARALLELOGRAM_WIDTH))
+        if self.velocity_max is None:
+            object.__setattr__(self, 'velocity_max', np.full(self.n, np.inf))
         if self.rod_model not in _ROD_COEFFICIENTS:
             raise ValueError(f"rod_model: expected 'exact' or 'lumped', got {self.rod_model!r}")
         rod = _ROD_COEFFICIENTS[self.rod_model]
