@@ -17,7 +17,8 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <!-- Also needed, from PyPI (no rosdep keys on Jazzy; requirements.txt pins them and
        docker/Dockerfile installs them): daqp and osqp (torque distribution QP), ruckig
-       (trajectories), rosbags (bag reading and writing without rosbag2). -->
+       (trajectories), toppra (the time-optimal cycle), rosbags (bag reading and writing
+       without rosbag2). -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -95,6 +95,22 @@ def _zonotope_facets(jac, lower, upper, bias):
     return normals, spread, offset, valid
 
 
+def wrench_halfspaces(jac, lower, upper):
+    """The zonotope Z(p) = {J^T tau : lower <= tau <= upper} in facet form H W <= d.
+
+    jac (k, n, 3) (rows J_i), lower, upper (n,) N m.  Returns H (k, 2P, 3) and d (k, 2P) N,
+    P = n (n - 1) / 2: the rows n_ij and -n_ij with d = s_ij +- n_ij . c (module docstring);
+    a pair of parallel generators gives the rows 0 <= 0.  Exact: W is in Z(p) iff H W <= d.
+    """
+    normals, spread, offset, _ = _zonotope_facets(np.asarray(jac, dtype=float),
+                                                  np.asarray(lower, dtype=float),
+                                                  np.asarray(upper, dtype=float),
+                                                  np.zeros((np.shape(jac)[0], 3)))
+    # offset = n . (0 - c): n . W <= n . c + s and -n . W <= s - n . c
+    return (np.concatenate([normals, -normals], axis=1),
+            np.concatenate([spread - offset, spread + offset], axis=1))
+
+
 def _optimal(jac, lower, upper, bias, dirs, isotropic=False):
     normals, spread, offset, valid = _zonotope_facets(jac, lower, upper, bias)
     along = np.einsum('kpj,mj->kpm', normals, dirs)                    # n . d

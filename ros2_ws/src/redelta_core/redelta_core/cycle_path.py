@@ -1,0 +1,144 @@
+"""Geometric paths of the time-optimal cycle: polylines whose corners are blended by arcs.
+
+A path is p(s), s in [0, length] its arc length (m), base frame.  Each corner of turn angle
+theta between the incoming direction d1 and the outgoing d2 is replaced by the circular arc
+of radius r tangent to both lines: it starts r tan(theta / 2) before the corner and ends as
+far after it.  On a line p_s = d and p_ss = 0; on an arc of centre c, with e1 = (A - c) / r
+the unit vector from the centre to its start A and e2 = d1,
+
+    p(s) = c + r (cos phi e1 + sin phi e2),   phi = (s - s_A) / r,
+    p_s  = -sin phi e1 + cos phi e2,          p_ss = -(cos phi e1 + sin phi e2) / r,
+
+so |p_s| = 1 everywhere and p, p_s are continuous; p_ss jumps where a line meets an arc (the
+curvature of a blend does).  The pick-and-place cycle is two such paths, out and back: its
+turnaround at the place point is a cusp, where the platform stops.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+#: The standard cycle (m, rad): 25 mm up, 305 mm across, 25 mm down, and back the same way,
+#: centred below the base (pick at x = -152.5 mm, place at +152.5 mm on z = -775 mm).
+PICK_AND_PLACE = {'centre': (0.0, 0.0, -0.775), 'up': 0.025, 'across': 0.305,
+                  'heading': 0.0, 'blend_radius': 0.0125}
+# Directions closer than this (rad) to straight on need no blend; a reversal is a cusp.
+_STRAIGHT = 1e-9
+
+
+@dataclass(frozen=True)
+class _Piece:
+    """One line (radius 0) or arc of a path, from arc length ``start`` for ``length`` m."""
+
+    start: float
+    length: float
+    origin: np.ndarray      # line: its first point; arc: its centre
+    first: np.ndarray       # line: its direction; arc: e1
+    second: np.ndarray      # arc: e2 (unused on a line)
+    radius: float
+
+
+class BlendedPath:
+    """A polyline through ``waypoints`` (w >= 2, 3) m with its corners blended by arcs of
+    ``blend_radius`` m (0: sharp corners are rejected, since the platform would have to stop
+    there).  Raises ValueError naming the waypoint when an arc does not fit, two waypoints
+    coincide or the path reverses (a cusp: split the path there)."""
+
+    def __init__(self, waypoints, blend_radius=PICK_AND_PLACE['blend_radius']):
+        points = np.asarray(waypoints, dtype=float)
+        if points.ndim != 2 or points.shape[1] != 3 or points.shape[0] < 2:
+            raise ValueError(f'waypoints: expected (w >= 2, 3) m, got shape {points.shape}')
+        if not np.all(np.isfinite(points)):
+            raise ValueError('waypoints: must be finite')
+        if not (np.isfinite(blend_radius) and blend_radius >= 0.0):
+            raise ValueError(f'blend radius: must be >= 0 m, got {blend_radius}')
+        steps = np.diff(points, axis=0)
+        lengths = np.linalg.norm(steps, axis=1)
+        for index, length in enumerate(lengths):
+            if not length > 1e-12:
+                raise ValueError(f'waypoints {index} and {index + 1} coincide')
+        directions = steps / lengths[:, None]
+        cut = np.zeros(points.shape[0])            # tangent length at each waypoint
+        turns = np.zeros(points.shape[0])
+        for index in range(1, points.shape[0] - 1):
+            cosine = float(np.clip(directions[index - 1] @ directions[index], -1.0, 1.0))
+            turn = float(np.arccos(cosine))
+            if turn > np.pi - 1e-6:
+                raise ValueError(f'waypoint {index}: the path reverses there (a cusp); '
+                                 'split it into two paths')
+            if turn > _STRAIGHT and not blend_radius > 0.0:
+                raise ValueError(f'waypoint {index}: a sharp corner needs a blend radius > 0')
+            turns[index] = turn
+            cut[index] = blend_radius * np.tan(turn / 2.0) if turn > _STRAIGHT else 0.0
+        for index, length in enumerate(lengths):
+            if cut[index] + cut[index + 1] > length * (1.0 + 1e-12):
+                raise ValueError(f'blend radius {blend_radius} m: the arcs at waypoints '
+                                 f'{index} and {index + 1} do not fit on the {length:.6g} m '
+                                 'between them')
+        pieces, s = [], 0.0
+        for index in range(points.shape[0] - 1):
+            direction = directions[index]
+            begin = points[index] + cut[index] * direction
+            straight = lengths[index] - cut[index] - cut[index + 1]
+            if straight > 1e-15:
+                pieces.append(_Piece(s, straight, begin, direction, direction, 0.0))
+                s += straight
+            if index + 1 < points.shape[0] - 1 and turns[index + 1] > _STRAIGHT:
+                outgoing = directions[index + 1]
+                normal = outgoing - (outgoing @ direction) * direction
+                normal /= np.linalg.norm(normal)
+                arc_start = points[index + 1] - cut[index + 1] * direction
+                centre = arc_start + blend_radius * normal
+                pieces.append(_Piece(s, blend_radius * turns[index + 1], centre, -normal,
+                                     direction.copy(), float(blend_radius)))
+                s += blend_radius * turns[index + 1]
+        self.waypoints = points
+        self.blend_radius = float(blend_radius)
+        self.pieces = tuple(pieces)
+        self.length = s
+        self._starts = np.array([piece.start for piece in pieces])
+
+    def evaluate(self, s, side='right'):
+        """p, p_s, p_ss at arc lengths ``s`` (k,) m (clipped to [0, length]): (k, 3) each, in m,
+        1 and 1/m.  Where two pieces meet, ``side`` 'right' gives the piece that starts there
+        and 'left' the one that ends there (p_ss differs between them)."""
+        s = np.clip(np.asarray(s, dtype=float).ravel(), 0.0, self.length)
+        index = np.clip(np.searchsorted(self._starts, s, side=side) - 1, 0,
+                        len(self.pieces) - 1)
+        position, tangent, curvature = (np.empty((s.size, 3)) for _ in range(3))
+        for number, piece in enumerate(self.pieces):
+            rows = index == number
+            if not np.any(rows):
+                continue
+            local = s[rows] - piece.start
+            if piece.radius == 0.0:
+                position[rows] = piece.origin + local[:, None] * piece.first
+                tangent[rows] = piece.first
+                curvature[rows] = 0.0
+            else:
+                phi = local / piece.radius
+                cos, sin = np.cos(phi)[:, None], np.sin(phi)[:, None]
+                radial = cos * piece.first + sin * piece.second
+                position[rows] = piece.origin + piece.radius * radial
+                tangent[rows] = -sin * piece.first + cos * piece.second
+                curvature[rows] = -radial / piece.radius
+        return position, tangent, curvature
+
+    def breakpoints(self):
+        """Arc lengths (m) where pieces meet, start and end included (curvature jumps there)."""
+        return np.append(self._starts, self.length)
+
+
+def pick_and_place_moves(centre=PICK_AND_PLACE['centre'], up=PICK_AND_PLACE['up'],
+                         across=PICK_AND_PLACE['across'], heading=PICK_AND_PLACE['heading'],
+                         blend_radius=PICK_AND_PLACE['blend_radius']):
+    """The two rest-to-rest moves of the pick-and-place cycle, out and back: from the pick
+    point ``across`` / 2 before ``centre`` (m) along ``heading`` (rad from +x, horizontal),
+    ``up`` m up, ``across`` m along the heading, ``up`` m down to the place point, corners
+    blended with arcs of ``blend_radius`` m.  Returns (out, back) :class:`BlendedPath`."""
+    direction = np.array([np.cos(heading), np.sin(heading), 0.0])
+    a = np.asarray(centre, dtype=float) - 0.5 * across * direction
+    lift = np.array([0.0, 0.0, up])
+    b = a + across * direction
+    corners = np.array([a, a + lift, b + lift, b])
+    return BlendedPath(corners, blend_radius), BlendedPath(corners[::-1], blend_radius)
