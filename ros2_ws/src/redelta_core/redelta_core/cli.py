@@ -4,6 +4,9 @@
                        [--spacing 0.04] [--plane-spacing 0.01] [--method both] [--gravity]
     redelta energy config/robots/*.yaml [--output output/energy] [--payload 0]
                    [--v-max 3] [--a-max 30] [--j-max 1000] [--rate 1000]
+    redelta cycle config/robots/*.yaml [--output output/cycle] [--payload 0 [0.5 ...]]
+                  [--torque-margin 0] [--jerk-max 5000 | --no-jerk] [--blend-radius 0.0125]
+                  [--plane-z -0.775] [--heading 0]
     redelta mjcf ROBOT.yaml -o robot.xml     (from redelta_mujoco, when installed)
 
 Also runs as ``python -m redelta_core.cli ...``.  Exit status 0 on success, 2 on bad input
@@ -14,7 +17,10 @@ import argparse
 import sys
 
 from .errors import RobotConfigError, UnreachableError
+from .cycle_path import PICK_AND_PLACE
+from .cycle_study import DEFAULT_JERK_MAX, run_cycle_study
 from .study import CYCLE_LIMITS, run_capability_study, run_energy_study
+from .time_optimal import DEFAULT_GRID_SPACING
 
 
 def _parser():
@@ -59,6 +65,34 @@ def _parser():
                         help='height of the cycle\'s pick and place points, m')
     energy.add_argument('--no-plots', action='store_true')
     energy.add_argument('--quiet', action='store_true')
+    cycle = sub.add_parser('cycle', help='torque-limited time-optimal pick-and-place cycle',
+                           description='The 25/305/25 mm pick-and-place cycle (corners blended '
+                           'by arcs), as fast as the torque limits of all motors at once allow '
+                           '(TOPP-RA on the exact torque zonotope), and jerk-limited; cycle '
+                           'time and picks per minute per robot and payload.')
+    cycle.add_argument('robots', nargs='+', help='robot YAML files')
+    cycle.add_argument('--output', default='output/cycle', help='output folder')
+    cycle.add_argument('--payload', type=float, nargs='+', default=[0.0], metavar='KG',
+                       help='payload mass(es), kg (default 0)')
+    cycle.add_argument('--torque-margin', type=float, default=0.0,
+                       help='fraction of each torque limit kept in reserve, in [0, 1) '
+                       '(default 0)')
+    cycle.add_argument('--jerk-max', type=float, default=DEFAULT_JERK_MAX,
+                       help=f'path jerk limit of the jerk-limited variant, m/s^3 (default '
+                       f'{DEFAULT_JERK_MAX:g})')
+    cycle.add_argument('--no-jerk', action='store_true', help='skip the jerk-limited variant')
+    cycle.add_argument('--blend-radius', type=float, default=PICK_AND_PLACE['blend_radius'],
+                       help='radius of the arcs that blend the corners, m (default 0.0125)')
+    cycle.add_argument('--plane-z', type=float, default=PICK_AND_PLACE['centre'][2],
+                       help='height of the pick and place points, m (default -0.775)')
+    cycle.add_argument('--heading', type=float, default=PICK_AND_PLACE['heading'],
+                       help='direction of the traverse, rad from +x (default 0)')
+    cycle.add_argument('--spacing', type=float, default=DEFAULT_GRID_SPACING,
+                       help=f'grid spacing along the path, m (default {DEFAULT_GRID_SPACING})')
+    cycle.add_argument('--rate', type=float, default=1000.0,
+                       help='sample rate of the written trajectories, Hz (>= 1000)')
+    cycle.add_argument('--no-plots', action='store_true')
+    cycle.add_argument('--quiet', action='store_true')
     for command in _plugin_commands():
         command(sub)
     return parser
@@ -96,6 +130,17 @@ def main(argv=None):
             print((_read(args.output, 'capability_table.txt')).rstrip())
             print(f'{summary["workspace_points"]} common grid points; '
                   f'{summary["total_time_s"]:.2f} s; files in {args.output}')
+        elif args.command == 'cycle':
+            centre = (PICK_AND_PLACE['centre'][0], PICK_AND_PLACE['centre'][1], args.plane_z)
+            summary = run_cycle_study(
+                args.robots, args.output, payloads=args.payload,
+                torque_margin=args.torque_margin,
+                jerk_max=None if args.no_jerk else args.jerk_max,
+                blend_radius=args.blend_radius, centre=centre, heading=args.heading,
+                spacing=args.spacing, rate=args.rate, plots=not args.no_plots,
+                progress=not args.quiet)
+            print(summary['table'])
+            print(f'files in {args.output}')
         else:
             start = (-0.1525, 0.0, args.plane_z)
             summary = run_energy_study(
