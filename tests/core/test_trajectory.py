@@ -160,3 +160,58 @@ def test_task_errors_name_the_key(data, key):
 def test_missing_task_file_is_named(tmp_path):
     with pytest.raises(RobotConfigError, match='nope.yaml'):
         load_task(tmp_path / 'nope.yaml')
+
+
+TIME_OPTIMAL = {'kind': 'time_optimal', 'spacing': 0.002, 'jerk_max': None}
+
+
+@pytest.mark.parametrize('extra, key', [
+    ({'kind': 'fastest'}, 'kind'),
+    ({'torque_margin': 1.0}, 'torque_margin'),
+    ({'payload': -1.0}, 'payload'),
+    ({'centre': [0.0, 0.0]}, 'centre'),
+    ({'jerk_max': 'fast'}, 'jerk_max'),
+    ({'spacing': 0.0}, 'spacing'),
+    ({'blend_radius': 0.03}, 'blend_radius'),
+    ({'waypoints': [[0, 0, -0.8]]}, 'waypoints'),
+])
+def test_time_optimal_task_errors_name_the_key(extra, key):
+    with pytest.raises(RobotConfigError, match=key):
+        task_from_dict({**TIME_OPTIMAL, **extra}, 'bad.yaml')
+
+
+def test_a_time_optimal_task_plays_its_precomputed_motions(robot):
+    """Prepared for a robot, the task's plan samples the two time-optimal moves exactly
+    (place and pick at rest), repeated per cycle; from elsewhere a ruckig move leads to the
+    pick point first."""
+    from redelta_core.time_optimal import sample_move
+    from redelta_core.trajectory import prepare_task
+    task = task_from_dict({**TIME_OPTIMAL, 'cycles': 2, 'dwell': 0.01}, 'fast.yaml')
+    with pytest.raises(TrajectoryError, match='prepare_task'):
+        plan_task(robot, task, LIMITS)
+    task = prepare_task(robot, task)
+    np.testing.assert_allclose(task.waypoints, [[0.1525, 0, -0.775], [-0.1525, 0, -0.775]])
+    plan = plan_task(robot, task, LIMITS)
+    out, back = task.motions
+    cycle = out.duration + back.duration + 0.02
+    np.testing.assert_allclose(plan.cycle_ends, [cycle, 2 * cycle], rtol=1e-12)
+    t, p, v, a, _ = sample_move(out.path, out.profile, 1000.0)
+    got = plan.sample_many(t)
+    for mine, theirs in zip(got, (p, v)):
+        np.testing.assert_allclose(mine, theirs, atol=1e-12)
+    # (the acceleration of a torque-limited move jumps at its ends: the plan gives rest there)
+    np.testing.assert_allclose(got[2][1:-1], a[1:-1], atol=1e-9)
+    p_back, v_back, _ = plan.sample_many(cycle + out.duration + 0.01 + t[:-1])
+    assert np.max(np.linalg.norm(v_back, axis=1)) > 1.0
+    np.testing.assert_allclose(plan.sample(plan.duration)[0], task.start, atol=1e-12)
+    elsewhere = plan_task(robot, task, LIMITS, start=[0.0, 0.05, -0.8])
+    assert elsewhere.segments[0].trajectory is not out
+    assert elsewhere.segments[1].trajectory is out
+    assert plan.task_position(out.duration / 2) == (0, 0)
+
+
+def test_a_time_optimal_task_the_motors_cannot_hold_is_refused(robot):
+    from redelta_core.trajectory import prepare_task
+    task = task_from_dict({**TIME_OPTIMAL, 'payload': 300.0}, 'heavy.yaml')
+    with pytest.raises(TrajectoryError, match='heavy.yaml.*cannot hold'):
+        prepare_task(robot, task)

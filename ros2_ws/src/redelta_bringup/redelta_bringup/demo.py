@@ -74,8 +74,21 @@ def node_specs(args, config, robot_path, task_path, start, steps):
     return specs
 
 
+def trajectory_limits(config):
+    """The trajectory node's own motion limits (config/nodes/trajectory.yaml): those of the
+    moves of a task that has none, as the node plans them."""
+    import yaml
+
+    from redelta_core.trajectory import MotionLimits
+    params = yaml.safe_load((config / 'nodes' / 'trajectory.yaml').read_text())
+    params = params['/**']['ros__parameters']
+    return MotionLimits.of(params['max_velocity'], params['max_acceleration'],
+                           params['max_jerk'])
+
+
 def analyse(run, robot, plan, dt, fail_time=None):
     """Figures of the run (dict, JSON-ready) from the recorded arrays."""
+    from redelta_core.cycle_study import torque_ratio
     steps = run.steps
     t = np.arange(steps + 1) * dt
     error = np.linalg.norm(run.pose - run.reference, axis=1)
@@ -109,15 +122,17 @@ def analyse(run, robot, plan, dt, fail_time=None):
         'robot': robot.name, 'steps': steps, 'dt_s': dt, 'simulated_s': steps * dt,
         'samples_recorded': int(valid.sum()),
         'cycle_time_s': float(np.mean([c['time_s'] for c in cycles])) if cycles else None,
+        'picks_per_min': 60.0 / float(np.mean([c['time_s'] for c in cycles]))
+        if cycles else None,
         'cycles': cycles,
         'tracking_error_rms_mm': float(np.sqrt(np.mean(error[valid] ** 2)) * 1e3),
         'tracking_error_max_mm': float(np.max(error[valid]) * 1e3),
         'torque_peak_commanded_nm': peak_cmd.tolist(),
         'torque_peak_applied_nm': peak_applied.tolist(),
         'torque_limit_nm': robot.torque_max.tolist(),
-        'torque_peak_ratio': (peak_cmd / robot.torque_max).tolist(),
-        'torque_within_limits': bool(np.all(np.abs(cmd[have_cmd]) <= robot.torque_max
-                                            + 1e-9)),
+        'torque_peak_ratio': np.nanmax(np.abs(torque_ratio(robot, cmd)), axis=0).tolist(),
+        'torque_within_limits': bool(np.all(cmd[have_cmd] <= robot.torque_max + 1e-9)
+                                     and np.all(cmd[have_cmd] >= robot.torque_min - 1e-9)),
         'copper_energy_per_cycle_j': [c['copper_energy_j'] for c in cycles],
         'qp_solve_time_p50_us': num(dist, 'solve_time_p50_us'),
         'qp_solve_time_p99_us': num(dist, 'solve_time_p99_us'),
@@ -209,7 +224,8 @@ def summary(report):
     lines = [f"redelta demo: {report['robot']}, {len(report['cycles'])} cycles, "
              f"{report['simulated_s']:.3f} s simulated in {report['wall_time_s']:.2f} s wall, "
              f"plant engine {report['plant_engine']}",
-             f"  cycle time             {report['cycle_time_s']:.4f} s",
+             f"  cycle time             {report['cycle_time_s']:.4f} s "
+             f"({report['picks_per_min']:.1f} picks/min)",
              f"  tracking error         RMS {report['tracking_error_rms_mm']:.4f} mm, max "
              f"{report['tracking_error_max_mm']:.4f} mm"]
     if 'tracking_error_max_mm_after_transient' in report:
@@ -220,10 +236,12 @@ def summary(report):
             'torque to tell)'
         lines.append(f'  after failure          max {after} mm after the transient (transient '
                      f'max {transient:.3f} mm); failed actuators detected: {detected}')
-    for i, (peak, lim) in enumerate(zip(report['torque_peak_commanded_nm'],
-                                        report['torque_limit_nm'])):
+    for i, (peak, lim, ratio) in enumerate(zip(report['torque_peak_commanded_nm'],
+                                               report['torque_limit_nm'],
+                                               report['torque_peak_ratio'])):
         lines.append(f'  actuator {i}: peak torque {peak:8.3f} N m of {lim:6.1f} '
-                     f'({100 * peak / lim:5.1f} %)')
+                     f'({100 * ratio:5.1f} %)')
+    lines.append(f"  torques within limits  {'yes' if report['torque_within_limits'] else 'NO'}")
     lines.append('  copper energy / cycle  ' + ', '.join(
         f'{e:.3f}' for e in report['copper_energy_per_cycle_j']) + ' J')
     lines.append(f"  QP solve time          p50 {report['qp_solve_time_p50_us']} us, p99 "
@@ -256,7 +274,7 @@ def main(argv=None):
     args = parse_args(sys.argv[1:] if argv is None else argv)
     isolate_ros_environment()
     from redelta_core import RobotConfigError, load_robot
-    from redelta_core.trajectory import TrajectoryError, load_task, plan_task
+    from redelta_core.trajectory import TrajectoryError, load_task, plan_task, prepare_task
     config = find_config_dir()
     robot_path = Path(args.robot or config / 'robots' / '4n-3.yaml')
     task_path = Path(args.task or config / 'tasks' / 'pick_and_place.yaml')
@@ -264,7 +282,9 @@ def main(argv=None):
         robot = load_robot(robot_path)
         task = load_task(task_path)
         task.cycles = args.cycles
-        plan = plan_task(robot, task)
+        # the trajectory node computes a time-optimal cycle at its start the same way
+        task = prepare_task(robot, task)
+        plan = plan_task(robot, task, limits=task.limits or trajectory_limits(config))
     except (RobotConfigError, TrajectoryError) as exc:
         print(f'demo: {exc}', file=sys.stderr)
         return 2

@@ -2,10 +2,12 @@
 
 A motion is a chain of segments on the time axis, each either a ruckig state-to-state
 trajectory (per-axis limits on velocity, acceleration and jerk in the base frame, m/s, m/s^2,
-m/s^3) or a dwell (hold still).  The community ruckig cannot do intermediate waypoints, so a
-task of waypoints is a chain of rest-to-rest segments.  :meth:`MotionPlan.retarget` replaces
-the rest of a plan by one segment from the current state (p, v, a) to a new goal, so goals can
-arrive online without a discontinuity.  Every target is checked for reachability first.
+m/s^3), a precomputed motion along a path (a task of kind ``time_optimal``: the pick-and-place
+cycle as fast as the torque limits allow, :func:`prepare_task`) or a dwell (hold still).
+The community ruckig cannot do intermediate waypoints, so a task of waypoints is a chain of
+rest-to-rest segments.  :meth:`MotionPlan.retarget` replaces the rest of a plan by one
+segment from the current state (p, v, a) to a new goal, so goals can arrive online without a
+discontinuity.  Every target is checked for reachability first.
 """
 
 from dataclasses import dataclass, field
@@ -65,7 +67,10 @@ class Segment:
 @dataclass
 class Task:
     """A cyclic task: waypoints (k, 3) m, dwell (k,) s after each, repeated ``cycles`` times
-    from ``start`` (3,) m (the first waypoint when not given)."""
+    from ``start`` (3,) m (the first waypoint when not given).  ``time_optimal``: the options
+    of a time-optimal cycle (:data:`TIME_OPTIMAL_KEYS`), whose ``motions`` (one per waypoint,
+    each arriving at it; :class:`~redelta_core.time_optimal.PathMotion`) :func:`prepare_task`
+    computes for a robot."""
 
     waypoints: np.ndarray
     dwell: np.ndarray
@@ -74,12 +79,69 @@ class Task:
     limits: MotionLimits = None
     name: str = 'task'
     source: str = '<dict>'
+    time_optimal: dict = None
+    motions: tuple = None
+
+
+#: Options of a task of kind 'time_optimal' and their defaults (m, kg, m/s^3, rad, s).
+TIME_OPTIMAL_KEYS = {'centre': [0.0, 0.0, -0.775], 'up': 0.025, 'across': 0.305,
+                     'heading': 0.0, 'blend_radius': 0.0125, 'payload': 0.0,
+                     'torque_margin': 0.1, 'jerk_max': 5000.0, 'spacing': 0.001, 'dwell': 0.0}
+
+
+def _time_optimal_task(data, source):
+    """The pick-and-place cycle as a task of kind 'time_optimal': waypoints place and pick,
+    starting at the pick point; every key of :data:`TIME_OPTIMAL_KEYS` optional."""
+    unknown = set(data) - set(TIME_OPTIMAL_KEYS) - {'kind', 'name', 'cycles'}
+    if unknown:
+        raise RobotConfigError(source, sorted(unknown)[0], "unknown key for kind 'time_optimal'")
+    options = {}
+    for key, default in TIME_OPTIMAL_KEYS.items():
+        value = data.get(key, default)
+        if key == 'jerk_max' and value is None:
+            options[key] = None                         # torque-limited only
+            continue
+        try:
+            value = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            raise RobotConfigError(source, key, f'expected a number, got {value!r}') from None
+        if value.shape != np.shape(default) or not np.all(np.isfinite(value)):
+            raise RobotConfigError(source, key, f'expected {np.size(default)} finite '
+                                   f'number(s), got {data.get(key)!r}')
+        options[key] = value.tolist()
+    for key in ('up', 'across', 'spacing', 'jerk_max'):
+        if options[key] is not None and not options[key] > 0.0:
+            raise RobotConfigError(source, key, f'must be > 0, got {options[key]}')
+    for key in ('blend_radius', 'payload', 'dwell'):
+        if options[key] < 0.0:
+            raise RobotConfigError(source, key, f'must be >= 0, got {options[key]}')
+    if not 0.0 <= options['torque_margin'] < 1.0:
+        raise RobotConfigError(source, 'torque_margin', f'must be in [0, 1), got '
+                               f'{options["torque_margin"]}')
+    from .cycle_path import pick_and_place_moves
+    try:
+        out, _ = pick_and_place_moves(options['centre'], options['up'], options['across'],
+                                      options['heading'], options['blend_radius'])
+    except ValueError as exc:
+        raise RobotConfigError(source, 'blend_radius', str(exc)) from None
+    pick, place = out.waypoints[0], out.waypoints[-1]
+    return Task(np.array([place, pick]), np.full(2, options['dwell']), 1, pick.copy(), None,
+                'time_optimal', source, options)
 
 
 def task_from_dict(data, source='<dict>'):
     """Build a :class:`Task` from a mapping (the task YAML schema); errors name the key."""
     if not isinstance(data, dict):
         raise RobotConfigError(source, '<top>', 'expected a mapping')
+    kind = data.get('kind', 'waypoints')
+    if kind not in ('waypoints', 'time_optimal'):
+        raise RobotConfigError(source, 'kind', f"expected 'waypoints' or 'time_optimal', got "
+                               f'{kind!r}')
+    if kind == 'time_optimal':
+        task = _time_optimal_task(data, source)
+        task.cycles = _cycles(data, source)
+        task.name = str(data.get('name', Path(source).stem))
+        return task
     points = data.get('waypoints')
     if not isinstance(points, list) or not points:
         raise RobotConfigError(source, 'waypoints', 'expected a non-empty list')
@@ -102,9 +164,7 @@ def task_from_dict(data, source='<dict>'):
             raise RobotConfigError(source, f'waypoints[{i}].dwell', 'expected >= 0 s')
         waypoints.append(pos)
         dwell.append(wait)
-    cycles = data.get('cycles', 1)
-    if not isinstance(cycles, int) or isinstance(cycles, bool) or cycles < 1:
-        raise RobotConfigError(source, 'cycles', f'expected an integer >= 1, got {cycles!r}')
+    cycles = _cycles(data, source)
     start = data.get('start')
     if start is not None:
         start = np.asarray(start, dtype=float)
@@ -122,6 +182,46 @@ def task_from_dict(data, source='<dict>'):
             raise RobotConfigError(source, 'limits', str(exc)) from None
     return Task(np.array(waypoints), np.array(dwell), cycles, start, limits,
                 str(data.get('name', Path(source).stem)), source)
+
+
+def _cycles(data, source):
+    cycles = data.get('cycles', 1)
+    if not isinstance(cycles, int) or isinstance(cycles, bool) or cycles < 1:
+        raise RobotConfigError(source, 'cycles', f'expected an integer >= 1, got {cycles!r}')
+    return cycles
+
+
+def prepare_task(robot, task):
+    """``task`` ready to play on ``robot``: for kind 'time_optimal' a copy with its motions
+    (out to the place point, back to the pick point), each as fast as the torque limits (less
+    the margin) of ``robot`` carrying the task's payload allow, jerk-limited unless jerk_max
+    is None, feasible at every 1 ms sample; other tasks unchanged.  Raises TrajectoryError
+    with the reason (out of reach, a payload the motors cannot hold, ...)."""
+    if task.time_optimal is None or task.motions is not None:
+        return task
+    from dataclasses import replace
+
+    from .cycle_path import pick_and_place_moves
+    from .jerk_limited import jerk_limited_profile
+    from .time_optimal import PathMotion, feasible_at_samples, time_optimal_move
+    opt = task.time_optimal
+    loaded = robot.with_payload(opt['payload']) if opt['payload'] else robot
+    motions = []
+    try:
+        for path in pick_and_place_moves(opt['centre'], opt['up'], opt['across'],
+                                         opt['heading'], opt['blend_radius']):
+            cons, profile, _ = time_optimal_move(loaded, path, opt['torque_margin'],
+                                                 opt['spacing'])
+            if opt['jerk_max'] is not None:
+                limited = jerk_limited_profile(cons, profile.scaled(1.0 / profile.time_scale),
+                                               opt['jerk_max'])
+                profile, _ = feasible_at_samples(loaded, path, limited, 1000.0,
+                                                 opt['torque_margin'])
+            motions.append(PathMotion(path, profile))
+    except ValueError as exc:          # UnreachableError included
+        raise TrajectoryError(f'{task.source}: time-optimal cycle on {robot.name}: {exc}') \
+            from None
+    return replace(task, motions=tuple(motions))
 
 
 def load_task(path):
@@ -222,11 +322,28 @@ class MotionPlan:
         a move to each waypoint, then its dwell."""
         for target in task.waypoints:
             self.check_target(target)
+        if task.time_optimal is not None and task.motions is None:
+            raise TrajectoryError(f'{task.source}: a time-optimal task needs prepare_task')
         for c in range(cycle, task.cycles):
             for i in range(waypoint if c == cycle else 0, len(task.waypoints)):
-                self.append_move(task.waypoints[i], f'cycle {c} waypoint {i}', c, i)
+                if task.motions is None:
+                    self.append_move(task.waypoints[i], f'cycle {c} waypoint {i}', c, i)
+                else:
+                    self.append_motion(task.motions[i], f'cycle {c} waypoint {i}', c, i)
                 self.append_dwell(task.dwell[i], f'cycle {c} dwell {i}', c, i)
             self.cycle_ends.append(self.duration)
+
+    def append_motion(self, motion, label='motion', cycle=None, waypoint=None):
+        """Append a precomputed rest-to-rest ``motion`` (``at_time(t)`` -> (p, v, a),
+        ``duration``, ``start`` and ``end`` (3,) m), preceded by a move to its start when
+        the plan ends elsewhere; returns its Segment."""
+        if not np.allclose(self.final_position, motion.start, rtol=0.0, atol=1e-9):
+            self.append_move(motion.start, f'{label} (to its start)', cycle, waypoint)
+        self.check_target(motion.end)
+        seg = Segment(self.duration, float(motion.duration), np.asarray(motion.end, float),
+                      motion, label, cycle, waypoint)
+        self.segments.append(seg)
+        return seg
 
     def task_position(self, t):
         """(cycle, waypoint) of the task still ahead at plan time ``t`` s: the move in

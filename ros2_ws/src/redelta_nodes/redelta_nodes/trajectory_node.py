@@ -41,7 +41,8 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 
 from redelta_core import RobotConfigError
 from redelta_core.control import StateEstimator
-from redelta_core.trajectory import MotionLimits, MotionPlan, TrajectoryError, load_task
+from redelta_core.trajectory import (MotionLimits, MotionPlan, TrajectoryError, load_task,
+                                     prepare_task)
 
 from . import qos
 from .common import (OK, STEADY, WARN, Diagnostics, DropCounter, ThrottledLog,
@@ -124,6 +125,18 @@ class TrajectoryNode(ControlNode):
                 raise StartupError(f"parameter 'task': {exc}") from None
             if prm['cycles']:
                 task.cycles = prm['cycles']
+            try:
+                task = prepare_task(self.robot, task)
+            except TrajectoryError as exc:
+                raise StartupError(f"parameter 'task': {exc}") from None
+            if task.motions is not None:
+                cycle = sum(m.duration for m in task.motions) + float(np.sum(task.dwell))
+                self.get_logger().info(
+                    f'time-optimal cycle on {self.robot.name}: {cycle:.4f} s, '
+                    f'{60.0 / cycle:.1f} picks/min (torque margin '
+                    f'{task.time_optimal["torque_margin"]:g}, payload '
+                    f'{task.time_optimal["payload"]:g} kg, path jerk limit '
+                    f'{task.time_optimal["jerk_max"]} m/s^3)')
             if prm['use_task_limits'] and task.limits is not None:
                 limits = task.limits
         self.task = task
