@@ -89,14 +89,15 @@ def test_the_affine_wrench_is_the_task_dynamics_along_the_path():
     rng = np.random.default_rng(3)
     u = rng.uniform(-200, 200, cons.s.size)
     x = rng.uniform(0, 50, cons.s.size)
-    split = cons.a * u[:, None] + cons.b * x[:, None] + cons.c
-    for side, half in (('left', split[:, :3]), ('right', split[:, 3:])):
+    sides = {side: cons.a * u[:, None] + b * x[:, None] + cons.c
+             for side, b in (('left', cons.b_left), ('right', cons.b))}
+    for side, split in sides.items():
         _, _, curvature = out.evaluate(cons.s, side=side)
         direct = ROBOT.task_wrench(cons.position, cons.tangent * np.sqrt(x)[:, None],
                                    cons.tangent * u[:, None] + curvature * x[:, None])
-        np.testing.assert_allclose(half, direct, rtol=1e-11, atol=1e-9)
+        np.testing.assert_allclose(split, direct, rtol=1e-11, atol=1e-9)
     # the two sides differ exactly where a line meets a blending arc
-    differ = np.flatnonzero(np.any(split[:, :3] != split[:, 3:], axis=1))
+    differ = np.flatnonzero(np.any(sides['left'] != sides['right'], axis=1))
     np.testing.assert_allclose(cons.s[differ], out.breakpoints()[1:-1], atol=1e-15)
 
 

@@ -55,10 +55,10 @@ def _torque_rows(cons):
     n_int = n_grid - 1
     facets = cons.F.shape[1]
     blocks_a, blocks_b, rhs, rows_x, rows_u = [], [], [], [], []
-    for end in (0, 1):
+    for end, curved in ((0, cons.b), (1, cons.b_left)):     # p_ss of the interval's side
         at = np.arange(n_int) + end                                  # grid point of the end
         fa = np.einsum('ikj,ij->ik', cons.F[at], cons.a[at])         # (N, K) coefficient of u
-        fb = np.einsum('ikj,ij->ik', cons.F[at], cons.b[at])         # of x
+        fb = np.einsum('ikj,ij->ik', cons.F[at], curved[at])         # of x
         fc = np.einsum('ikj,ij->ik', cons.F[at], cons.c[at])
         blocks_a.append(fa.ravel())
         blocks_b.append(fb.ravel())

@@ -35,14 +35,13 @@ DEFAULT_GRID_SPACING = 0.0005
 
 @dataclass(frozen=True)
 class PathConstraints:
-    """The canonical constraint a u + b x + c = v, F v <= g, 0 <= x <= x_max on a grid.
+    """The canonical constraint a u + b x + c = W, F W <= g, 0 <= x <= x_max on a grid.
 
-    s (N+1,) m; position, tangent, curvature (N+1, 3) (p, p_s, p_ss); a, b, c (N+1, m) in
-    kg m = N s^2/m, kg = N s^2/m^2, N; F (N+1, K, m); g (N+1, K) N; x_max (N+1,) m^2/s^2 (inf
-    where no speed limit applies).  For a robot m = 6: v stacks the wrench W with p_ss from
-    the left of each grid point and from its right (they differ where the path's curvature
-    jumps, and a grid point is the end of the interval before it and the start of the one
-    after), F = diag(H, H)."""
+    s (N+1,) m; position, tangent, curvature (N+1, 3) (p, p_s, p_ss); a, b, c (N+1, 3) in
+    kg m = N s^2/m, kg = N s^2/m^2, N; F (N+1, K, 3); g (N+1, K) N; x_max (N+1,) m^2/s^2 (inf
+    where no speed limit applies).  ``b`` holds p_ss from the right of each grid point (the
+    interval that starts there), ``b_left`` from its left (the interval that ends there): they
+    differ where the path's curvature jumps, from a line into a blending arc."""
 
     s: np.ndarray
     position: np.ndarray
@@ -54,6 +53,22 @@ class PathConstraints:
     F: np.ndarray
     g: np.ndarray
     x_max: np.ndarray
+    b_left: np.ndarray = None
+
+    def __post_init__(self):
+        if self.b_left is None:
+            object.__setattr__(self, 'b_left', self.b)
+
+    def canonical(self):
+        """(a, b, c, F, g) of both sides at once, for a solver that applies one constraint per
+        grid point to the intervals on both of its sides: v = (W_left, W_right) (m = 6), F =
+        diag(F, F)."""
+        count, rows, _ = self.F.shape
+        stacked = np.zeros((count, 2 * rows, 6))
+        stacked[:, :rows, :3] = self.F
+        stacked[:, rows:, 3:] = self.F
+        return (np.hstack([self.a, self.a]), np.hstack([self.b_left, self.b]),
+                np.hstack([self.c, self.c]), stacked, np.hstack([self.g, self.g]))
 
 
 def path_grid(path, spacing=DEFAULT_GRID_SPACING):
@@ -107,12 +122,7 @@ def path_constraints(robot, path, s, torque_margin=0.0):
     rates = np.abs(robot.joint_velocities(position, tangent))        # |dq/ds|, rad/m
     with np.errstate(divide='ignore'):
         x_max = np.min(np.where(rates > 0.0, robot.velocity_max**2 / rates**2, np.inf), axis=1)
-    F = np.zeros((s.size, 2 * H.shape[1], 6))
-    F[:, :H.shape[1], :3] = H
-    F[:, H.shape[1]:, 3:] = H
-    return PathConstraints(s, position, tangent, curvature, np.hstack([a, a]),
-                           np.hstack([b_left, b]), np.hstack([c, c]), F,
-                           np.hstack([d, d]), x_max)
+    return PathConstraints(s, position, tangent, curvature, a, b, c, H, d, x_max, b_left)
 
 
 @dataclass(frozen=True)
@@ -187,7 +197,7 @@ def solve_profile(constraints):
 
         def compute_constraint_params(self, path, gridpoints, *args, **kwargs):
             a, b, c, F, g, _, _ = toppra.constraint.canlinear_colloc_to_interpolate(
-                cons.a, cons.b, cons.c, cons.F, cons.g, None, None, gridpoints)
+                *cons.canonical(), None, None, gridpoints)
             if not np.any(np.isfinite(cons.x_max)):
                 return a, b, c, F, g, None, None
             # (toppra returns the bounds of that helper in the other order: passed here)
