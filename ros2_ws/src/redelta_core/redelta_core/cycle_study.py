@@ -163,7 +163,7 @@ def run_cycle_study(paths, output='output/cycle', payloads=(0.0,), torque_margin
     if plots:
         for robot in robots:
             _plot_cycle(output / f'cycle_{robot.name}.png', robot, results[robot.name][0])
-        _plot_picks(output / 'picks_per_min.png', robots, results, payloads)
+        plot_picks(output / 'picks_per_min.png', robots, stats, payloads)
     return {'results': results, 'table': table, 'moves': moves}
 
 
@@ -219,19 +219,21 @@ def _plot_cycle(path, robot, result):
     plt.close(fig)
 
 
-def _plot_picks(path, robots, results, payloads):
+def plot_picks(path, robots, stats, payloads):
+    """The bar chart of picks/min per robot (torque-limited optimum) at each payload, from
+    the entries of cycle_stats.json."""
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(11, 4), constrained_layout=True)
     x = np.arange(len(robots))
     width = 0.8 / len(payloads)
     for j, payload in enumerate(payloads):
-        picks = [results[r.name][j].picks_per_min for r in robots]
+        picks = [stats[r.name][j]['picks_per_min'] for r in robots]
         ax.bar(x + (j - (len(payloads) - 1) / 2) * width, picks, width,
                label=f'{payload:g} kg')
     ax.set_xticks(x)
     ax.set_xticklabels([r.name for r in robots], rotation=45)
     ax.set_ylabel('picks per minute (torque-limited optimum)')
     ax.grid(axis='y', alpha=0.3)
-    ax.legend(title='payload')
+    ax.legend(title='payload', loc='upper left', bbox_to_anchor=(1.01, 1.0))
     fig.savefig(path, dpi=80)
     plt.close(fig)

@@ -18,8 +18,9 @@ the interval times dt_i = 2 ds_i / (sqrt(x_i) + sqrt(x_i+1)) add up to the minim
 
 Between grid points the constraint holds only to the grid's accuracy.  :class:`Profile` is
 therefore played slower by the smallest uniform factor k >= 1 that makes every sample it is
-evaluated at feasible (:func:`feasible_at_samples`: the 1 ms samples and 20 times denser): under t -> k t, (u, x) -> (u, x) / k^2 and W = c + (W_k=1 - c) / k^2,
-so each facet gives k^2 >= H (W - c) / (d - H c) in closed form (:func:`required_time_scale`).
+evaluated at feasible (:func:`feasible_at_samples`: the 1 ms samples and 20 times denser):
+under t -> k t, (u, x) -> (u, x) / k^2 and W = c + (W_k=1 - c) / k^2, so each facet gives
+k^2 >= H (W - c) / (d - H c) in closed form (:func:`required_time_scale`).
 """
 
 from dataclasses import dataclass, replace
