@@ -95,7 +95,7 @@ def parameter_specs():
              'dropped', (0.0, 1.0e6)),
         Spec('resend_period', 0.2, 'lockstep: re-send clock and state while waiting, s',
              (0.01, 10.0)),
-        Spec('clock_period_steps', 1, 'lockstep: publish /clock every this many steps (and on '
+        Spec('clock_period_steps', 25, 'lockstep: publish /clock every this many steps (and on '
              're-sends).  >1 saves every sim-time node a wake-up per step; the trajectory '
              'lookahead must exceed it', (1, 1000), read_only=True),
         Spec('max_steps', 0, 'lockstep: stop stepping after this many steps (0: never); the '

@@ -73,7 +73,7 @@ def parameter_specs():
              (1.0, 10000.0), read_only=True),
         Spec('lockstep', True, 'follow /clock and run ahead (true) or publish on a wall-clock '
              'timer (false)', read_only=True),
-        Spec('lookahead', 20, 'references published this many periods ahead of their time '
+        Spec('lookahead', 50, 'references published this many periods ahead of their time '
              '(lockstep: of the clock); goals take effect as late', (0, 90), read_only=True),
         Spec('max_clock_jump', 100, 'lockstep: a /clock more than this many steps after the '
              'last one is dropped (the plant advances it by its clock_period_steps)',
