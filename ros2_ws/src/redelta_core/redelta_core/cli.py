@@ -7,6 +7,7 @@
     redelta cycle config/robots/*.yaml [--output output/cycle] [--payload 0 [0.5 ...]]
                   [--torque-margin 0] [--jerk-max 5000 | --no-jerk] [--blend-radius 0.0125]
                   [--plane-z -0.775] [--heading 0]
+    redelta draw ROBOT.yaml [--pose X Y Z] [--capability] [--output robot.png]
     redelta mjcf ROBOT.yaml -o robot.xml     (from redelta_mujoco, when installed)
 
 Also runs as ``python -m redelta_core.cli ...``.  Exit status 0 on success, 2 on bad input
@@ -16,9 +17,12 @@ Also runs as ``python -m redelta_core.cli ...``.  Exit status 0 on success, 2 on
 import argparse
 import sys
 
-from .errors import RobotConfigError, UnreachableError
+import numpy as np
+
 from .cycle_path import PICK_AND_PLACE
 from .cycle_study import DEFAULT_JERK_MAX, run_cycle_study
+from .drawing import DEFAULT_POSE
+from .errors import RobotConfigError, UnreachableError
 from .study import CYCLE_LIMITS, run_capability_study, run_energy_study
 from .time_optimal import DEFAULT_GRID_SPACING
 
@@ -93,6 +97,16 @@ def _parser():
                        help='sample rate of the written trajectories, Hz (>= 1000)')
     cycle.add_argument('--no-plots', action='store_true')
     cycle.add_argument('--quiet', action='store_true')
+    draw = sub.add_parser('draw', help='a 3-D picture of the robot at a pose',
+                          description='The whole linkage (base, motors, upper arms, both rods '
+                          'of every parallelogram, platform) at a platform position, '
+                          'optionally with its force capability zonotope.')
+    draw.add_argument('robot', help='robot YAML file')
+    draw.add_argument('--pose', type=float, nargs=3, default=list(DEFAULT_POSE),
+                      metavar=('X', 'Y', 'Z'), help='platform position, m (default 0 0 -0.775)')
+    draw.add_argument('--capability', action='store_true',
+                      help='draw the force capability zonotope around the platform')
+    draw.add_argument('--output', default='robot.png', help='PNG file (default robot.png)')
     for command in _plugin_commands():
         command(sub)
     return parser
@@ -130,6 +144,14 @@ def main(argv=None):
             print((_read(args.output, 'capability_table.txt')).rstrip())
             print(f'{summary["workspace_points"]} common grid points; '
                   f'{summary["total_time_s"]:.2f} s; files in {args.output}')
+        elif args.command == 'draw':
+            from .config import load_robot
+            from .drawing import draw_robot
+            robot = load_robot(args.robot)
+            if not np.all(np.isfinite(args.pose)):
+                raise ValueError(f'--pose: expected 3 finite numbers, got {args.pose}')
+            draw_robot(robot, args.pose, capability=args.capability, path=args.output)
+            print(f'wrote {args.output}')
         elif args.command == 'cycle':
             centre = (PICK_AND_PLACE['centre'][0], PICK_AND_PLACE['centre'][1], args.plane_z)
             summary = run_cycle_study(

@@ -1,0 +1,78 @@
+"""``redelta draw`` and the linkage it draws: the points close every loop with the robot's
+lengths, the rods form parallelograms, and the capability mesh (a convex hull of the torque-box
+corners) has exactly the facets of the closed-form zonotope."""
+
+import numpy as np
+import pytest
+from conftest import ROBOTS
+
+from redelta_core import load_robot
+from redelta_core.capability import wrench_halfspaces
+from redelta_core.cli import main
+from redelta_core.drawing import capability_mesh, linkage
+
+PNG = b'\x89PNG\r\n\x1a\n'
+POINTS = [[0.0, 0.0, -0.775], [0.12, -0.08, -0.7], [-0.15, 0.1, -0.9]]
+
+
+@pytest.mark.parametrize('name', ['3n', '4n-4', '6n-3'])
+def test_the_linkage_has_the_robots_lengths_and_parallelograms(name):
+    robot = load_robot(ROBOTS / f'{name}.yaml')
+    for p in POINTS:
+        link = linkage(robot, p)
+        np.testing.assert_allclose(np.linalg.norm(link.elbows - link.shoulders, axis=1),
+                                   robot.upper_arm_length, rtol=1e-12)
+        np.testing.assert_allclose(np.linalg.norm(link.shoulders[:, :2], axis=1),
+                                   robot.base_radius, rtol=1e-12)
+        np.testing.assert_allclose(np.linalg.norm(link.attachments - p, axis=1),
+                                   robot.platform_radius, rtol=1e-12)
+        rods = link.rods[:, :, 1] - link.rods[:, :, 0]                  # (n, 2, 3)
+        np.testing.assert_allclose(np.linalg.norm(rods, axis=2),
+                                   np.repeat(robot.forearm_length[:, None], 2, axis=1),
+                                   rtol=1e-9)
+        np.testing.assert_allclose(rods[:, 0], rods[:, 1], atol=1e-12)   # parallel, equal
+        width = np.linalg.norm(link.rods[:, 0, 0] - link.rods[:, 1, 0], axis=1)
+        np.testing.assert_allclose(width, robot.parallelogram_width, rtol=1e-12)
+        # each upper arm moves in its vertical plane through the base axis
+        radial = np.stack([np.cos(robot.angles), np.sin(robot.angles)], axis=1)
+        cross = radial[:, 0] * link.elbows[:, 1] - radial[:, 1] * link.elbows[:, 0]
+        np.testing.assert_allclose(cross, 0.0, atol=1e-12)
+
+
+@pytest.mark.parametrize('name', ['3n', '4n-1', '6n-3'])
+def test_the_capability_mesh_is_the_zonotope_of_the_facet_formula(name):
+    robot = load_robot(ROBOTS / f'{name}.yaml')
+    for p in POINTS:
+        vertices, triangles = capability_mesh(robot, p)
+        H, d = wrench_halfspaces(robot.jacobian(np.array([p])), robot.torque_min,
+                                 robot.torque_max)
+        H, d = H[0], d[0]
+        scale = np.max(np.abs(d))
+        # every hull vertex inside every facet, each on at least three of them
+        slack = vertices @ H.T - d
+        assert np.all(slack <= 1e-9 * scale)
+        assert np.all(np.sum(np.abs(slack) <= 1e-9 * scale, axis=1) >= 3)
+        # every triangle's plane is one of the formula's facets
+        a, b, c = (vertices[triangles[:, k]] for k in range(3))
+        normals = np.cross(b - a, c - a)
+        normals /= np.linalg.norm(normals, axis=1)[:, None]
+        rows = H / np.maximum(np.linalg.norm(H, axis=1), 1e-300)[:, None]
+        assert np.all(np.max(normals @ rows.T, axis=1) > 1 - 1e-9)
+
+
+def test_draw_writes_a_picture_with_and_without_the_capability(tmp_path, capsys):
+    for extra, name in (([], 'plain.png'), (['--capability'], 'capability.png')):
+        out = tmp_path / name
+        assert main(['draw', str(ROBOTS / '6n-3.yaml'), '--pose', '0.05', '0', '-0.8',
+                     '--output', str(out), *extra]) == 0
+        assert out.read_bytes()[:8] == PNG
+    assert 'wrote' in capsys.readouterr().out
+
+
+@pytest.mark.parametrize('pose, reason', [(['0', '0', '-0.1'], 'out of reach'),
+                                          (['nan', '0', '-0.8'], 'finite')])
+def test_draw_refuses_a_pose_it_cannot_draw(tmp_path, capsys, pose, reason):
+    assert main(['draw', str(ROBOTS / '3n.yaml'), '--pose', *pose,
+                 '--output', str(tmp_path / 'x.png')]) == 2
+    err = capsys.readouterr().err
+    assert 'redelta draw: error:' in err and reason in err, err
