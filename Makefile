@@ -12,7 +12,7 @@ OUTPUT ?= output
 ENV := source $(VENV)/bin/activate && source $(WS)/install/setup.bash &&
 PYTEST_ARGS ?=
 
-.PHONY: setup test test-core test-node test-integration demo bench lint clean
+.PHONY: setup test test-core test-node test-integration demo bench docs lint clean
 
 setup: $(BUILD_STAMP)
 
@@ -50,6 +50,10 @@ demo: setup
 
 bench: setup
 	$(ENV) python bench/run.py --output $(OUTPUT)/bench --doc docs/benchmarks.md
+
+# Regenerate the parameter tables of docs/nodes.md from the nodes' specs
+docs: setup
+	$(ENV) python -m redelta_nodes.parameter_docs docs/nodes.md
 
 lint: setup
 	$(VENV)/bin/flake8 --max-line-length 99 $(WS)/src tests bench
