@@ -1,6 +1,6 @@
-"""``redelta draw`` and the linkage it draws: the points close every loop with the robot's
-lengths, the rods form parallelograms, and the capability mesh (a convex hull of the torque-box
-corners) has exactly the facets of the closed-form zonotope."""
+"""``redelta draw``: the capability mesh it draws (a convex hull of the torque-box corners)
+has exactly the facets of the closed-form zonotope; the picture is written, bad poses exit 2.
+The linkage it draws is tested in test_linkage.py."""
 
 import numpy as np
 import pytest
@@ -9,34 +9,10 @@ from conftest import ROBOTS
 from redelta_core import load_robot
 from redelta_core.capability import wrench_halfspaces
 from redelta_core.cli import main
-from redelta_core.drawing import capability_mesh, linkage
+from redelta_core.drawing import capability_mesh
 
 PNG = b'\x89PNG\r\n\x1a\n'
 POINTS = [[0.0, 0.0, -0.775], [0.12, -0.08, -0.7], [-0.15, 0.1, -0.9]]
-
-
-@pytest.mark.parametrize('name', ['3n', '4n-4', '6n-3'])
-def test_the_linkage_has_the_robots_lengths_and_parallelograms(name):
-    robot = load_robot(ROBOTS / f'{name}.yaml')
-    for p in POINTS:
-        link = linkage(robot, p)
-        np.testing.assert_allclose(np.linalg.norm(link.elbows - link.shoulders, axis=1),
-                                   robot.upper_arm_length, rtol=1e-12)
-        np.testing.assert_allclose(np.linalg.norm(link.shoulders[:, :2], axis=1),
-                                   robot.base_radius, rtol=1e-12)
-        np.testing.assert_allclose(np.linalg.norm(link.attachments - p, axis=1),
-                                   robot.platform_radius, rtol=1e-12)
-        rods = link.rods[:, :, 1] - link.rods[:, :, 0]                  # (n, 2, 3)
-        np.testing.assert_allclose(np.linalg.norm(rods, axis=2),
-                                   np.repeat(robot.forearm_length[:, None], 2, axis=1),
-                                   rtol=1e-9)
-        np.testing.assert_allclose(rods[:, 0], rods[:, 1], atol=1e-12)   # parallel, equal
-        width = np.linalg.norm(link.rods[:, 0, 0] - link.rods[:, 1, 0], axis=1)
-        np.testing.assert_allclose(width, robot.parallelogram_width, rtol=1e-12)
-        # each upper arm moves in its vertical plane through the base axis
-        radial = np.stack([np.cos(robot.angles), np.sin(robot.angles)], axis=1)
-        cross = radial[:, 0] * link.elbows[:, 1] - radial[:, 1] * link.elbows[:, 0]
-        np.testing.assert_allclose(cross, 0.0, atol=1e-12)
 
 
 @pytest.mark.parametrize('name', ['3n', '4n-1', '6n-3'])

@@ -1,53 +1,16 @@
-"""Pictures of the robot: the whole linkage at a platform position, and its force capability.
-
-The linkage at platform position p (base frame, m; docs/model.md, "Conventions"), per arm i
-with u_i = (cos a_i, sin a_i, 0) and the joint axis t_i = (-sin a_i, cos a_i, 0):
-
-    shoulder  A_i = r_b u_i,      elbow  B_i = A_i + l1 (cos q_i u_i - sin q_i z),
-    attachment C_i = p + r_p u_i, rods   B_i +- (w_i / 2) t_i  ->  C_i +- (w_i / 2) t_i,
-
-q = inverse kinematics of p and w_i the parallelogram width: the two rods of a parallelogram
-are parallel, of length l2, and keep the platform's orientation.  The force capability is the
-zonotope Z(p) = {J^T tau : tau_min <= tau <= tau_max}, here as the convex hull of its 2^n
+"""Pictures of the robot: the whole linkage at a platform position
+(:func:`redelta_core.linkage.linkage`), and its force capability.  The force capability is
+the zonotope Z(p) = {J^T tau : tau_min <= tau <= tau_max}, here as the convex hull of its 2^n
 corners (a triangle mesh), the independent route to the facets of
 :func:`redelta_core.capability.wrench_halfspaces`.
 """
 
-from dataclasses import dataclass
-
 import numpy as np
+
+from .linkage import linkage
 
 #: The platform position of the pictures when none is given, m (mid-workspace).
 DEFAULT_POSE = (0.0, 0.0, -0.775)
-
-
-@dataclass(frozen=True)
-class Linkage:
-    """The points of the linkage, base frame, m: shoulders, elbows, attachments (n, 3),
-    rods (n, 2, 2, 3) [arm, rod, end (elbow, platform)], platform (3,), q (n,) rad."""
-
-    shoulders: np.ndarray
-    elbows: np.ndarray
-    attachments: np.ndarray
-    rods: np.ndarray
-    platform: np.ndarray
-    q: np.ndarray
-
-
-def linkage(robot, position):
-    """:class:`Linkage` of ``robot`` at platform ``position`` (3,) m; raises UnreachableError."""
-    p = np.asarray(position, dtype=float)
-    q = robot.inverse_kinematics(p)
-    cos, sin = np.cos(robot.angles), np.sin(robot.angles)
-    radial = np.stack([cos, sin, np.zeros(robot.n)], axis=1)
-    axis = np.stack([-sin, cos, np.zeros(robot.n)], axis=1)
-    shoulders = robot.base_radius[:, None] * radial
-    elbows = robot.elbow_positions(q)
-    attachments = p + robot.platform_radius[:, None] * radial
-    offset = 0.5 * robot.parallelogram_width[:, None] * axis                 # (n, 3)
-    rods = np.stack([np.stack([elbows + side * offset, attachments + side * offset], axis=1)
-                     for side in (1.0, -1.0)], axis=1)
-    return Linkage(shoulders, elbows, attachments, rods, p, q)
 
 
 def capability_mesh(robot, position):
