@@ -252,7 +252,8 @@ def test_actuator_failure_mid_cycle(tmp_path_factory):
 
 @pytest.mark.parametrize('package, name', [('redelta_nodes', n) for n in
                                            ('trajectory', 'kinematics', 'distributor',
-                                            'plant')] + [('redelta_bringup', 'demo')])
+                                            'plant', 'visualizer', 'recorder', 'replay',
+                                            'container')] + [('redelta_bringup', 'demo')])
 def test_executables_where_ros2_run_looks(package, name):
     prefix = REPO / 'ros2_ws' / 'install' / package
     exe = prefix / 'lib' / package / name

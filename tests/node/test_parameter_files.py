@@ -13,7 +13,8 @@ from node_support import NODES
 CHOSEN_BY_THE_FILE = {'robot', 'task', 'use_sim_time'}
 
 
-@pytest.mark.parametrize('node', ['distributor', 'kinematics', 'plant', 'trajectory'])
+@pytest.mark.parametrize('node', ['distributor', 'kinematics', 'plant', 'trajectory',
+                                  'visualizer'])
 def test_the_parameter_file_holds_the_code_defaults(node):
     specs = importlib.import_module(f'redelta_nodes.{node}_node').parameter_specs()
     defaults = {spec.name: spec.default for spec in specs}

@@ -24,6 +24,7 @@ setup(
             'plant = redelta_nodes.plant_node:main',
             'recorder = redelta_nodes.recorder_node:main',
             'replay = redelta_nodes.replay_node:main',
+            'visualizer = redelta_nodes.visualizer_node:main',
             'container = redelta_nodes.container:main',
         ],
     },

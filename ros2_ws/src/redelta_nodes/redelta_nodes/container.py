@@ -29,6 +29,7 @@ NODE_CLASSES = {
     'distributor': 'redelta_nodes.distributor_node:DistributorNode',
     'kinematics': 'redelta_nodes.kinematics_node:KinematicsNode',
     'trajectory': 'redelta_nodes.trajectory_node:TrajectoryNode',
+    'visualizer': 'redelta_nodes.visualizer_node:VisualizerNode',
 }
 
 

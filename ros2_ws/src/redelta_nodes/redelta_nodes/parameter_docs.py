@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import List
 
 #: The nodes whose parameters are ParameterSet specs, in the document's order.
-NODES = ('trajectory', 'kinematics', 'distributor', 'plant')
+NODES = ('trajectory', 'kinematics', 'distributor', 'plant', 'visualizer')
 _BLOCK = re.compile(r'(<!-- parameters: (\w+) -->\n)(.*?)(<!-- /parameters -->)', re.S)
 
 
