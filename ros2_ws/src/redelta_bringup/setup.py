@@ -10,10 +10,10 @@ here = os.path.dirname(os.path.abspath(__file__))
 config = os.path.normpath(os.path.join(here, '..', '..', '..', 'config'))
 
 
-def config_files(kind):
+def config_files(kind, pattern='*.yaml'):
     # colcon wants relative sources: relative to this package's folder
     return (f'share/{package_name}/config/{kind}',
-            sorted(os.path.relpath(f, here) for f in glob(os.path.join(config, kind, '*.yaml'))))
+            sorted(os.path.relpath(f, here) for f in glob(os.path.join(config, kind, pattern))))
 
 
 setup(
@@ -27,6 +27,8 @@ setup(
         config_files('nodes'),
         config_files('tasks'),
         config_files('robots'),
+        config_files('rviz', '*.rviz'),
+        config_files('foxglove', '*.json'),
     ],
     install_requires=['setuptools'],
     zip_safe=True,

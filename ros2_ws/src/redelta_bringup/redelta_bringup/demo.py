@@ -44,6 +44,9 @@ def parse_args(argv):
     parser.add_argument('--output', default='output/demo', help='output folder')
     parser.add_argument('--no-bag', action='store_true',
                         help='do not record the run as a rosbag2 bag (default: <output>/bag)')
+    parser.add_argument('--visualizer', action='store_true',
+                        help='also run the visualizer node (its markers go into the bag; it '
+                        'costs about 1 ms of CPU per simulated step)')
     parser.add_argument('--timeout', type=float, default=120.0, help='wall-time limit, s')
     parser.add_argument('--frames', type=int, default=0, metavar='EVERY',
                         help='also render the recorded platform poses with MuJoCo, one PNG '
@@ -60,12 +63,17 @@ def parse_args(argv):
 
 def node_specs(args, config, robot_path, task_path, start, steps):
     """The processes of the demo; unless --no-bag, the bag recorder first (it records
-    <output>/bag, docs/bags.md) and the plant waits for its
-    subscriptions too."""
+    <output>/bag, docs/bags.md) and the plant waits for its subscriptions too; with
+    --visualizer, the visualizer node, whose markers the bag then holds (open it in Foxglove
+    with config/foxglove/redelta.json to see the robot move)."""
     specs = chain_specs(config, str(robot_path), str(task_path), args.cycles, args.method,
                         args.weighting, args.payload, fail_actuator=args.fail_actuator,
                         fail_time=args.fail_time, start=start, max_steps=steps,
                         plant_engine=args.plant_engine)
+    if args.visualizer:
+        specs.append(NodeSpec('visualizer', config / 'nodes' / 'visualizer.yaml',
+                              {'robot': str(robot_path), 'lockstep': True,
+                               'use_sim_time': True}))
     if not args.no_bag:
         specs = wait_for_a_recorder(specs)
         specs.insert(0, NodeSpec('recorder', config / 'nodes' / 'recorder.yaml',
