@@ -48,8 +48,12 @@ def test_two_nodes_in_one_process_each_with_its_parameters(ros_node, tmp_path):
         spin_until(ros_node, lambda: diags.latest('/plant') and diags.latest('/kinematics'),
                    30.0, 'the status of both nodes', [proc])
         assert values(diags.latest('/plant'))['mode'] == 'real time'
-        names = sorted(ros_node.get_node_names_and_namespaces())
-        assert ('plant', '/delta') in names and ('kinematics', '/delta') in names
+        # the graph may list the nodes a moment after their first status arrived
+
+        def both_listed():
+            names = ros_node.get_node_names_and_namespaces()
+            return ('plant', '/delta') in names and ('kinematics', '/delta') in names
+        spin_until(ros_node, both_listed, 10.0, 'both nodes in the graph', [proc])
     finally:
         assert proc.stop() == 0, proc.output()
     assert 'Traceback' not in proc.output()
