@@ -13,7 +13,7 @@ from scipy.optimize import linprog
 from redelta_core import load_robot
 from redelta_core.capability import wrench_halfspaces
 from redelta_core.cycle_path import BlendedPath, pick_and_place_moves
-from redelta_core.cycle_study import time_optimal_cycle, torque_ratio
+from redelta_core.cycle_study import time_optimal_cycle
 from redelta_core.jerk_limited import jerk_limited_profile, profile_jerk
 from redelta_core.time_optimal import (PathConstraints, feasible_at_samples, path_constraints,
                                        path_grid, sample_move, solve_profile,
@@ -128,7 +128,7 @@ def test_every_sample_is_feasible_by_a_linear_program_and_for_the_distributor(cy
     # the distributor's torques (minimum copper loss) realise them within the limits
     jac = ROBOT.jacobian(cycle.position)
     np.testing.assert_allclose(np.einsum('knj,kn->kj', jac, cycle.tau), wrench, atol=1e-6)
-    assert np.all(torque_ratio(ROBOT, cycle.tau) <= 1.0 + 1e-9)
+    assert np.all(ROBOT.torque_ratio(cycle.tau) <= 1.0 + 1e-9)
     assert np.max(cycle.peak_torque_ratio) > 0.999           # and the optimum uses them
     assert np.max(np.diff(cycle.t)) <= 1e-3 + 1e-12
 
@@ -156,14 +156,14 @@ def test_the_cycle_is_two_moves_that_start_and_end_at_rest(cycle):
 def test_the_jerk_limited_variant_keeps_its_jerk_and_torque_limits():
     out, _ = pick_and_place_moves()
     cons, optimum, _ = time_optimal_move(ROBOT, out, spacing=SPACING)
-    limited = jerk_limited_profile(cons, optimum.scaled(1 / optimum.time_scale), 2000.0)
+    limited = jerk_limited_profile(cons, optimum, 2000.0)
     assert np.max(np.abs(profile_jerk(limited))) <= 2000.0 * (1 + 1e-9)
     assert limited.duration > optimum.duration
     slowed, (t, p, v, a, _) = feasible_at_samples(ROBOT, out, limited)
     assert np.all(feasible_by_lp(ROBOT, p, ROBOT.task_wrench(p, v, a)))
     assert np.max(np.abs(profile_jerk(slowed))) <= 2000.0 * (1 + 1e-9)
     # a looser jerk limit is never slower
-    looser = jerk_limited_profile(cons, optimum.scaled(1 / optimum.time_scale), 8000.0)
+    looser = jerk_limited_profile(cons, optimum, 8000.0)
     assert looser.duration <= limited.duration
 
 

@@ -7,7 +7,6 @@ import numpy as np
 from conftest import CONFIG
 
 from redelta_core import load_robot
-from redelta_core.cycle_study import torque_ratio
 from redelta_core.trajectory import load_task, plan_task, prepare_task
 
 TASK = CONFIG / 'tasks' / 'pick_and_place_time_optimal.yaml'
@@ -47,4 +46,4 @@ def test_the_chain_plays_the_time_optimal_cycle(tmp_path):
     applied = run.applied[np.all(np.isfinite(run.applied), axis=1)]
     assert np.all(np.abs(applied) <= robot.torque_max + 1e-9)
     # the motors are used: some motor above 85 % of its limit
-    assert np.max(torque_ratio(robot, commands)) >= 0.85
+    assert np.max(robot.torque_ratio(commands)) >= 0.85

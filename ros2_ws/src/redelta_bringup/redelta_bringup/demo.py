@@ -96,7 +96,6 @@ def trajectory_limits(config):
 
 def analyse(run, robot, plan, dt, fail_time=None):
     """Figures of the run (dict, JSON-ready) from the recorded arrays."""
-    from redelta_core.cycle_study import torque_ratio
     steps = run.steps
     t = np.arange(steps + 1) * dt
     error = np.linalg.norm(run.pose - run.reference, axis=1)
@@ -138,7 +137,7 @@ def analyse(run, robot, plan, dt, fail_time=None):
         'torque_peak_commanded_nm': peak_cmd.tolist(),
         'torque_peak_applied_nm': peak_applied.tolist(),
         'torque_limit_nm': robot.torque_max.tolist(),
-        'torque_peak_ratio': np.nanmax(np.abs(torque_ratio(robot, cmd)), axis=0).tolist(),
+        'torque_peak_ratio': np.nanmax(robot.torque_ratio(cmd), axis=0).tolist(),
         'torque_within_limits': bool(np.all(cmd[have_cmd] <= robot.torque_max + 1e-9)
                                      and np.all(cmd[have_cmd] >= robot.torque_min - 1e-9)),
         'copper_energy_per_cycle_j': [c['copper_energy_j'] for c in cycles],

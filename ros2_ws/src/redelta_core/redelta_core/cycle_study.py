@@ -16,9 +16,9 @@ from pathlib import Path
 import numpy as np
 
 from .cycle_path import PICK_AND_PLACE, pick_and_place_moves
-from .jerk_limited import jerk_limited_profile
+from .jerk_limited import jerk_limited_move
 from .study import Cycle, Progress, _pyplot, cycle_energy, load_robots
-from .time_optimal import DEFAULT_GRID_SPACING, feasible_at_samples, time_optimal_move
+from .time_optimal import DEFAULT_GRID_SPACING, time_optimal_move
 
 #: Default path jerk limit of the jerk-limited variant, m/s^3.
 DEFAULT_JERK_MAX = 5000.0
@@ -79,11 +79,6 @@ def _joined(parts):
     return (np.concatenate(t), *[np.concatenate(column) for column in zip(*rows)])
 
 
-def torque_ratio(robot, tau):
-    """|tau_i| over the limit on its side (torque_max for tau >= 0, -torque_min below)."""
-    return np.where(tau >= 0.0, tau / robot.torque_max, tau / robot.torque_min)
-
-
 def time_optimal_cycle(robot, moves, payload_kg=0.0, torque_margin=0.0,
                        jerk_max=DEFAULT_JERK_MAX, spacing=DEFAULT_GRID_SPACING, rate=1000.0):
     """:class:`CycleResult` of ``robot`` carrying ``payload_kg`` over ``moves`` (paths, each
@@ -96,9 +91,8 @@ def time_optimal_cycle(robot, moves, payload_kg=0.0, torque_margin=0.0,
                                                           rate)
         optimal.append(samples[:4])
         if jerk_max is not None:
-            limited = jerk_limited_profile(constraints, profile.scaled(1.0 / profile.time_scale),
-                                           jerk_max)
-            _, limited_samples = feasible_at_samples(robot, path, limited, rate, torque_margin)
+            _, limited_samples = jerk_limited_move(robot, path, constraints, profile, jerk_max,
+                                                   torque_margin, rate)
             jerky.append(limited_samples[:4])
     planning = time.perf_counter() - started
     t, position, velocity, acceleration = _joined(optimal)
@@ -106,7 +100,7 @@ def time_optimal_cycle(robot, moves, payload_kg=0.0, torque_margin=0.0,
     cycle = Cycle(t, position, velocity, acceleration, waypoints,
                   np.array([part[0][-1] for part in optimal]))
     energy = cycle_energy(robot, cycle, 'qp-energy')
-    peak = np.max(torque_ratio(robot, energy['tau']), axis=0)
+    peak = np.max(robot.torque_ratio(energy['tau']), axis=0)
     t_jerk = velocity_jerk = None
     if jerky:
         t_jerk, _, velocity_jerk, _ = _joined(jerky)
@@ -205,7 +199,7 @@ def _plot_cycle(path, robot, result):
                      label=f'jerk-limited {result.cycle_time_jerk_limited_s:.3f} s')
     axes[0].set_ylabel('platform speed (m/s)')
     axes[0].legend()
-    ratio = torque_ratio(robot, result.tau)
+    ratio = robot.torque_ratio(result.tau)
     for i in range(robot.n):
         axes[1].plot(result.t, ratio[:, i], lw=1.0, label=robot.joint_names[i])
     axes[1].axhline(1.0, color='k', lw=0.8, ls='--')

@@ -31,7 +31,7 @@ import numpy as np
 from scipy import sparse
 from scipy.optimize import linprog
 
-from .time_optimal import Profile
+from .time_optimal import Profile, feasible_at_samples
 
 #: Rounds of the cap update and the growth of sdot each round allows (the last value for
 #: every further round): large steps first, then smaller ones that leave less slack.
@@ -121,7 +121,8 @@ def _duration_weights(s, x):
 def jerk_limited_profile(constraints, optimum, jerk_max, rounds=DEFAULT_ROUNDS,
                          growth=DEFAULT_GROWTH):
     """The fastest jerk-limited :class:`Profile` found on ``constraints`` (see the module),
-    starting from the time-optimal ``optimum`` (unscaled).  ``jerk_max`` m/s^3 > 0.  Raises
+    starting from the time-optimal ``optimum`` (its sdot^2 on the grid, which a uniform
+    slowing of it leaves as they are).  ``jerk_max`` m/s^3 > 0.  Raises
     ValueError when the first round finds none."""
     if not (np.isfinite(jerk_max) and jerk_max > 0.0):
         raise ValueError(f'jerk limit: must be > 0 m/s^3, got {jerk_max}')
@@ -151,3 +152,12 @@ def jerk_limited_profile(constraints, optimum, jerk_max, rounds=DEFAULT_ROUNDS,
     # the linear programs hold the bound to their tolerance; t -> k t scales jerk by 1/k^3
     excess = np.max(np.abs(profile_jerk(best))) / jerk_max
     return best.scaled(excess ** (1.0 / 3.0)) if excess > 1.0 else best
+
+
+def jerk_limited_move(robot, path, constraints, optimum, jerk_max, torque_margin=0.0,
+                      rate=1000.0):
+    """The jerk-limited variant of the time-optimal ``optimum`` along ``path`` (``constraints``
+    and ``optimum`` as :func:`~redelta_core.time_optimal.time_optimal_move` gives them),
+    slowed until its samples at ``rate`` Hz are feasible: (profile, samples)."""
+    limited = jerk_limited_profile(constraints, optimum, jerk_max)
+    return feasible_at_samples(robot, path, limited, rate, torque_margin)

@@ -309,6 +309,12 @@ class Robot:
         current = np.asarray(tau, dtype=float) / self.torque_constant
         return np.sum(self.winding_resistance * current**2, axis=-1)
 
+    def torque_ratio(self, tau):
+        """Each torque over the limit on its side, |tau_i| / torque_max_i for tau_i >= 0 and
+        tau_i / torque_min_i below (1: at the limit).  tau: (..., n) N m -> (..., n)."""
+        tau = np.asarray(tau, dtype=float)
+        return np.where(tau >= 0.0, tau / self.torque_max, tau / self.torque_min)
+
     # ------------------------------------------------------------------ kinematics
     def _closure(self, pts):
         """Loop closure of every arm in its own frame (radial, tangential, vertical axes at

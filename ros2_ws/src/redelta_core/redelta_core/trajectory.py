@@ -10,13 +10,14 @@ segment from the current state (p, v, a) to a new goal, so goals can arrive onli
 discontinuity.  Every target is checked for reachability first.
 """
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 import yaml
 from ruckig import InputParameter, Result, Ruckig, Trajectory
 
+from .cycle_path import pick_and_place_moves
 from .errors import RobotConfigError, UnreachableError
 
 
@@ -118,7 +119,6 @@ def _time_optimal_task(data, source):
     if not 0.0 <= options['torque_margin'] < 1.0:
         raise RobotConfigError(source, 'torque_margin', f'must be in [0, 1), got '
                                f'{options["torque_margin"]}')
-    from .cycle_path import pick_and_place_moves
     try:
         out, _ = pick_and_place_moves(options['centre'], options['up'], options['across'],
                                       options['heading'], options['blend_radius'])
@@ -199,11 +199,9 @@ def prepare_task(robot, task):
     with the reason (out of reach, a payload the motors cannot hold, ...)."""
     if task.time_optimal is None or task.motions is not None:
         return task
-    from dataclasses import replace
-
-    from .cycle_path import pick_and_place_moves
-    from .jerk_limited import jerk_limited_profile
-    from .time_optimal import PathMotion, feasible_at_samples, time_optimal_move
+    # here, not at the top: scipy's optimiser stays off the import of every trajectory user
+    from .jerk_limited import jerk_limited_move
+    from .time_optimal import PathMotion, time_optimal_move
     opt = task.time_optimal
     loaded = robot.with_payload(opt['payload']) if opt['payload'] else robot
     motions = []
@@ -213,10 +211,8 @@ def prepare_task(robot, task):
             cons, profile, _ = time_optimal_move(loaded, path, opt['torque_margin'],
                                                  opt['spacing'])
             if opt['jerk_max'] is not None:
-                limited = jerk_limited_profile(cons, profile.scaled(1.0 / profile.time_scale),
-                                               opt['jerk_max'])
-                profile, _ = feasible_at_samples(loaded, path, limited, 1000.0,
-                                                 opt['torque_margin'])
+                profile, _ = jerk_limited_move(loaded, path, cons, profile, opt['jerk_max'],
+                                               opt['torque_margin'])
             motions.append(PathMotion(path, profile))
     except ValueError as exc:          # UnreachableError included
         raise TrajectoryError(f'{task.source}: time-optimal cycle on {robot.name}: {exc}') \
