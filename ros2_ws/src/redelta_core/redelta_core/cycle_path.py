@@ -38,6 +38,18 @@ class _Piece:
     radius: float
 
 
+def _on_piece(piece, local):
+    """p, p_s, p_ss (k, 3) at arc lengths ``local`` (k,) m from the start of ``piece``."""
+    if piece.radius == 0.0:
+        return (piece.origin + local[:, None] * piece.first,
+                np.tile(piece.first, (local.size, 1)), np.zeros((local.size, 3)))
+    phi = local / piece.radius
+    cos, sin = np.cos(phi)[:, None], np.sin(phi)[:, None]
+    radial = cos * piece.first + sin * piece.second
+    return (piece.origin + piece.radius * radial, -sin * piece.first + cos * piece.second,
+            -radial / piece.radius)
+
+
 class BlendedPath:
     """A polyline through ``waypoints`` (w >= 2, 3) m with its corners blended by arcs of
     ``blend_radius`` m (0: sharp corners are rejected, since the platform would have to stop
@@ -105,23 +117,15 @@ class BlendedPath:
         s = np.clip(np.asarray(s, dtype=float).ravel(), 0.0, self.length)
         index = np.clip(np.searchsorted(self._starts, s, side=side) - 1, 0,
                         len(self.pieces) - 1)
+        if s.size == 1:              # a motion plan samples one point per step
+            piece = self.pieces[int(index[0])]
+            return _on_piece(piece, s - piece.start)
         position, tangent, curvature = (np.empty((s.size, 3)) for _ in range(3))
         for number, piece in enumerate(self.pieces):
             rows = index == number
-            if not np.any(rows):
-                continue
-            local = s[rows] - piece.start
-            if piece.radius == 0.0:
-                position[rows] = piece.origin + local[:, None] * piece.first
-                tangent[rows] = piece.first
-                curvature[rows] = 0.0
-            else:
-                phi = local / piece.radius
-                cos, sin = np.cos(phi)[:, None], np.sin(phi)[:, None]
-                radial = cos * piece.first + sin * piece.second
-                position[rows] = piece.origin + piece.radius * radial
-                tangent[rows] = -sin * piece.first + cos * piece.second
-                curvature[rows] = -radial / piece.radius
+            if np.any(rows):
+                position[rows], tangent[rows], curvature[rows] = _on_piece(
+                    piece, s[rows] - piece.start)
         return position, tangent, curvature
 
     def breakpoints(self):

@@ -24,6 +24,7 @@ k^2 >= H (W - c) / (d - H c) in closed form (:func:`required_time_scale`).
 """
 
 from dataclasses import dataclass, replace
+from functools import cached_property
 
 import numpy as np
 
@@ -129,18 +130,19 @@ def path_constraints(robot, path, s, torque_margin=0.0):
 @dataclass(frozen=True)
 class Profile:
     """sdot^2 = x (N+1,) on the grid s (N+1,), constant sddot on each interval, played
-    ``time_scale`` times slower (t -> k t).  Times in s, lengths in m."""
+    ``time_scale`` times slower (t -> k t).  Times in s, lengths in m.  ``u`` and
+    ``grid_times`` are computed once per profile: a motion plan samples it every step."""
 
     s: np.ndarray
     x: np.ndarray
     time_scale: float = 1.0
 
-    @property
+    @cached_property
     def u(self):
         """sddot (N,) m/s^2 on each interval, unscaled."""
         return np.diff(self.x) / (2.0 * np.diff(self.s))
 
-    @property
+    @cached_property
     def grid_times(self):
         """t (N+1,) s at the grid points, scaled."""
         root = np.sqrt(self.x)
