@@ -12,3 +12,4 @@
     capability_scale: 0.0001  # m per N of the zonotope
     wrench_scale: 0.0002      # m per N of the wrench arrow
     path_points: 2000         # reference positions kept for the path
+    max_loop_residual: 0.001  # m: joint_states whose angles close the loops worse are dropped

@@ -34,7 +34,7 @@ from redelta_core.linkage import linkage, passive_joint_angles, passive_joint_na
 
 from . import qos
 from .common import STEADY, Diagnostics, DropCounter, executor_spec, run_node
-from .conversions import MessageError
+from .conversions import MessageError, loop_residual_problem
 from .node_base import ControlNode
 from .parameters import ParameterSet, Spec, load_robot_parameter
 from .wire import JointStateInput, ReferenceInput
@@ -58,6 +58,8 @@ def parameter_specs():
         Spec('wrench_scale', 0.0002, 'wrench arrow drawn at this many m per N', (1e-7, 1.0)),
         Spec('path_points', 2000, 'reference positions kept for the path', (0, 100000),
              read_only=True),
+        Spec('max_loop_residual', 0.001, 'joint_states whose angles close the arm loops worse '
+             'than this (RMS, m) are dropped: no platform pose has them', (1e-9, 1.0)),
         executor_spec(),
     ]
 
@@ -155,8 +157,7 @@ class VisualizerNode(ControlNode):
         """The MarkerArray at platform ``position`` (3,) m and joint angles ``q`` (n,)."""
         robot = self.robot
         link = linkage(robot, position, q)
-        ratio = np.abs(np.where(self.torque >= 0.0, self.torque / robot.torque_max,
-                                self.torque / robot.torque_min))
+        ratio = robot.torque_ratio(self.torque)
         colours = [ColorRGBA(**dict(zip('rgba', GREY if i in self.disabled
                                         else torque_colour(ratio[i]))))
                    for i in range(robot.n)]
@@ -206,13 +207,16 @@ class VisualizerNode(ControlNode):
         if self.state is None:
             return
         stamp, q = self.state
-        try:
-            fk = self.robot.forward_kinematics(q, full_output=True)
-            if not np.all(np.isfinite(fk.position)) or fk.rms_residual > 1e-3:
-                raise UnreachableError(0, fk.position)
-            array, link = self.markers(stamp, fk.position, q)
-        except (UnreachableError, ValueError, np.linalg.LinAlgError):
-            self.drops.drop('joint_states', 'joint angles of no platform pose')
+        fk = self.robot.forward_kinematics(q, full_output=True)
+        reason = loop_residual_problem(float(fk.rms_residual), self.params['max_loop_residual'],
+                                       bool(np.all(np.isfinite(fk.position))))
+        if reason is None:
+            try:
+                array, link = self.markers(stamp, fk.position, q)
+            except (UnreachableError, ValueError, np.linalg.LinAlgError) as exc:
+                reason = f'no markers for this pose: {exc}'
+        if reason is not None:
+            self.drops.drop('joint_states', reason)
             self.state = None
             return
         self.marker_pub.publish(array)
