@@ -53,7 +53,7 @@ def test_a_lift_takes_the_bang_bang_time_of_its_closed_form():
     a1, a2 = force / mass - GRAVITY, force / mass + GRAVITY
     peak = np.sqrt(2 * length * a1 * a2 / (a1 + a2))
     profile = solve_profile(point_mass_line(length, mass, force))
-    assert profile.duration == pytest.approx(peak / a1 + peak / a2, rel=2e-3)
+    assert profile.duration == pytest.approx(peak / a1 + peak / a2, rel=1e-5)
     assert np.sqrt(profile.x.max()) == pytest.approx(peak, rel=1e-3)
 
 
@@ -62,7 +62,7 @@ def test_a_speed_limit_gives_the_trapezoid_of_its_closed_form():
     a1, a2 = force / mass - GRAVITY, force / mass + GRAVITY
     profile = solve_profile(point_mass_line(length, mass, force, x_max=v_max**2))
     closed = length / v_max + v_max / (2 * a1) + v_max / (2 * a2)
-    assert profile.duration == pytest.approx(closed, rel=2e-3)
+    assert profile.duration == pytest.approx(closed, rel=1e-5)
     assert np.sqrt(profile.x.max()) <= v_max * (1 + 1e-9)
 
 
