@@ -110,12 +110,20 @@ def run_fuzzed(tmp_path, seed, lockstep, rate, seconds=None):
     return run
 
 
+def chain_report(run):
+    """What the nodes last reported and logged, for a failure message."""
+    values = {name: run.diagnostics.get(f'delta/{name}', {}).get('values') for name in NODES}
+    logs = {name: log[-1500:] for name, log in run.logs().items()}
+    return {'diagnostics': values, 'problems': run.diagnostic_log[-20:], 'logs': logs}
+
+
 def check_survived(run):
     peer = run.peer
     assert peer.process is not None and peer.ended is not None, 'the peer never ran'
     assert peer.process.process.returncode == 0, peer.process.output()[-2000:]
     summary = json.loads(peer.report.read_text())
     assert summary['messages_total'] > 1000, summary
+    assert summary['services_found'] == 6 * len(NODES), summary     # six per node
     assert summary['parameter_requests'] > 20 and summary['parameters_accepted'] == 0, summary
     assert all(code == 0 for code in run.exit_codes.values()), run.exit_codes
     for name, log in run.logs().items():
@@ -164,11 +172,12 @@ def test_real_time_chain_survives_a_hostile_peer(tmp_path):
     assert after.sum() > 0.5 * rate * (pose_t.max() - (wall_end + clock_offset + 1.0))
     assert np.max(np.diff(pose_t[after])) < 0.1
     commands = np.array([s for s, _ in run.series['command']]) * 1e-9
-    assert (commands > wall_end + clock_offset + 1.0).sum() > 0.5 * after.sum()
+    assert (commands > wall_end + clock_offset + 1.0).sum() > 0.5 * after.sum(), \
+        (np.sort(commands)[-5:] - (wall_end + clock_offset), chain_report(run))
     refs = sorted(run.series['reference'])
     ref_t = np.array([s for s, _ in refs]) * 1e-9
     ref_p = np.array([v for _, v in refs])
     poses = np.array([v for _, v in run.series['pose']])[after]
     expected = np.stack([np.interp(pose_t[after], ref_t, ref_p[:, i]) for i in range(3)], 1)
     error = np.linalg.norm(poses - expected, axis=1)
-    assert np.max(error) < 5e-4, np.max(error)
+    assert np.max(error) < 5e-4, (np.max(error), chain_report(run))

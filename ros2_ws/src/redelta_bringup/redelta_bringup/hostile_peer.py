@@ -22,7 +22,8 @@ chain's own (:func:`is_hostile`): a JointState's ``header.frame_id`` starts with
 (JointState has no frame), a reference point has ``time_from_start`` = 1 ns (the nodes
 publish 0 and never read it).  At the
 end it prints (and writes with ``--report``) a JSON summary: messages per topic, parameter
-requests sent, answered and accepted (a node that accepted one has a validation gap).
+requests sent, answered and accepted (a node that accepted one has a validation gap).  The
+fuzz starts once every parameter service is discovered (at most ``--discovery-timeout`` s).
 """
 
 import argparse
@@ -366,6 +367,14 @@ class HostilePeer:
         self.pending = []
         self.parameter_requests = self.parameter_answers = self.parameters_accepted = 0
         self.accepted = []
+        self.services_found = 0
+
+    def services_ready(self):
+        """Whether every parameter service of every node is discovered (counted in
+        ``services_found``)."""
+        self.services_found = sum(c.service_is_ready() for clients in self.clients.values()
+                                  for c in clients.values())
+        return self.services_found == sum(len(c) for c in self.clients.values())
 
     def _on_state(self, msg):
         if msg.header.frame_id.startswith(MARKER):
@@ -465,6 +474,7 @@ class HostilePeer:
                 'parameter_requests': self.parameter_requests,
                 'parameter_answers': self.parameter_answers,
                 'parameters_accepted': self.parameters_accepted,
+                'services_found': self.services_found,
                 'accepted': self.accepted[:20]}
 
 
@@ -475,6 +485,8 @@ def parse_args(argv):
     parser.add_argument('--rate', type=float, default=2000.0, help='messages per second')
     parser.add_argument('--parameter-rate', type=float, default=50.0,
                         help='parameter-service requests per second')
+    parser.add_argument('--discovery-timeout', type=float, default=30.0,
+                        help='s to wait for the parameter services before the fuzz starts')
     parser.add_argument('--namespace', default='/delta')
     parser.add_argument('--robot', default='4n-3', help='robot YAML (path or topology '
                         'name): its joint names')
@@ -497,6 +509,10 @@ def main(argv=None):
     peer = HostilePeer(node, inputs, rng, args.namespace, node_specs(), args.rate)
     executor = SingleThreadedExecutor()
     executor.add_node(node)
+    # the attack on the services counts only once they are found (slow on a loaded machine)
+    until = time.monotonic() + args.discovery_timeout
+    while not peer.services_ready() and time.monotonic() < until:
+        executor.spin_once(timeout_sec=0.05)
     tick = 0.005
     start = time.monotonic()
     next_tick = start
