@@ -196,3 +196,53 @@ def test_a_layout_that_is_not_fixed_is_refused():
         msg.position = [0.0] * (1 + int(abs(values[0])) % 3)
     with pytest.raises(ValueError, match='length'):
         wire.FixedLayout(JointState, JointState, fill, 'd')
+
+
+@given(values=st.lists(floats, min_size=4, max_size=4))
+def test_effort_array_encode_and_decode_agree_with_rclpy(values):
+    from std_msgs.msg import Float64MultiArray
+    layout = wire.effort_array_layout(4)
+    encoded = layout.encode(values)
+    assert same_numbers(list(deserialize_message(encoded, Float64MultiArray).data), values)
+    assert same_numbers(layout.decode(serialize_message(Float64MultiArray(data=values))),
+                        values)
+
+
+def test_effort_array_input_reorders_and_checks():
+    from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+    reader = wire.EffortArrayInput([2, 0, 3, 1])     # controller joint i is robot joint ...
+    msg = Float64MultiArray(data=[10.0, 20.0, 30.0, 40.0])
+    np.testing.assert_array_equal(reader.read(serialize_message(msg)), [20, 40, 10, 30])
+    # a layout the effort controller ignores: the general route, the same numbers
+    msg.layout.dim = [MultiArrayDimension(label='joints', size=4, stride=4)]
+    msg.layout.data_offset = 7
+    np.testing.assert_array_equal(reader.read(serialize_message(msg)), [20, 40, 10, 30])
+    with pytest.raises(MessageError, match='expected 4 values'):
+        reader.read(serialize_message(Float64MultiArray(data=[1.0, 2.0])))
+    with pytest.raises(MessageError, match='data: non-finite'):
+        reader.read(serialize_message(Float64MultiArray(data=[1.0, 2.0, math.inf, 3.0])))
+    with pytest.raises(MessageError, match='not a valid Float64MultiArray sample'):
+        reader.read(b'\x00\x01\x00\x00' + struct.pack('<I', 2**31))
+
+
+def test_joint_state_input_in_another_order_with_other_joints():
+    """ros2_control: the fast path for states in the controller's order, and by name, with a
+    joint that is not the robot's (its values, even NaN, are ignored)."""
+    order = [NAMES[1], NAMES[3], NAMES[0], NAMES[2]]
+    reader = wire.JointStateInput(NAMES, ('position',), wire.JOINT_FIELDS, ignore_unknown=True,
+                                  sent_names=order)
+    fast = joint_state(1, 2, wire.JOINT_FIELDS, list(range(12)), names=order)
+    assert reader.layout.decode(serialize_message(fast)) is not None
+    _, (q,) = reader.read(serialize_message(fast))
+    np.testing.assert_array_equal(q, [2, 0, 3, 1])
+    names = order[:2] + ['gripper'] + order[2:]
+    other = joint_state(1, 2, wire.JOINT_FIELDS,
+                        [0, 1, math.nan, 2, 3] + [0.0] * 5 + [0, 1, 9, 2, 3], names=names)
+    _, (q,) = reader.read(serialize_message(other))
+    np.testing.assert_array_equal(q, [2, 0, 3, 1])
+    strict = wire.JointStateInput(NAMES, ('position',))
+    with pytest.raises(MessageError, match='unknown joint'):
+        strict.read(serialize_message(other))
+    repeated = joint_state(1, 2, ('position',), [0, 1, 2, 3, 4], names=NAMES + [NAMES[0]])
+    with pytest.raises(MessageError, match='missing or repeated'):
+        reader.read(serialize_message(repeated))

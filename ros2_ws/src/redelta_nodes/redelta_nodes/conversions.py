@@ -68,7 +68,8 @@ def brief(items, count=6, length=40):
     return repr(shown)[:-1] + (', ...]' if len(items) > count else ']')
 
 
-def _finite(values, field):
+def finite_array(values, field):
+    """``values`` as a float array; MessageError naming ``field`` when one is not finite."""
     arr = np.asarray(values, dtype=float)
     if not np.isfinite(arr).all():
         raise MessageError(f'{field}: non-finite value in {brief(np.round(arr, 6).tolist())}')
@@ -79,13 +80,15 @@ class JointStateReader:
     """Validates sensor_msgs/JointState against the robot's joint names and reorders it.
 
     ``fields``: which of 'position', 'velocity', 'effort' must have one finite value per
-    joint.  Names must be exactly the robot's joints in any order (unknown, missing or
-    duplicated names are rejected).
+    name.  Names must be the robot's joints in any order, each once; other names are
+    rejected, or with ``ignore_unknown`` skipped with their values (joint_state_broadcaster's
+    /joint_states may hold every joint of a machine).
     """
 
-    def __init__(self, joint_names, fields):
+    def __init__(self, joint_names, fields, ignore_unknown=False):
         self.names = tuple(joint_names)
         self.fields = tuple(fields)
+        self.ignore_unknown = ignore_unknown
         self._index = {name: i for i, name in enumerate(self.names)}
         self._last_names, self._last_order = self.names, None
 
@@ -94,11 +97,11 @@ class JointStateReader:
         if names == self._last_names:
             return self._last_order
         unknown = [n for n in names if n not in self._index]
-        if unknown:
+        if unknown and not self.ignore_unknown:
             raise MessageError(f'name: unknown joint(s) {brief(unknown)}; expected '
                                f'{list(self.names)}')
         missing = [n for n in self.names if n not in names]
-        if missing or len(names) != len(self.names):
+        if missing or len(names) - len(unknown) != len(self.names):
             raise MessageError(f'name: missing or repeated joint(s) '
                                f'{brief(missing or list(names))}; expected {list(self.names)}')
         order = np.array([names.index(n) for n in self.names])
@@ -109,14 +112,14 @@ class JointStateReader:
         """Returns a tuple of (n,) arrays in robot order, one per requested field."""
         order = self._order(msg.name)
         out = []
-        n = len(self.names)
+        m = len(msg.name)
         for field in self.fields:
             values = getattr(msg, field)
-            if len(values) != n:
-                raise MessageError(f'{field}: expected {n} values (one per joint), got '
+            if len(values) != m:
+                raise MessageError(f'{field}: expected {m} values (one per joint), got '
                                    f'{len(values)}')
-            arr = _finite(values, field)
-            out.append(arr if order is None else arr[order])
+            arr = np.asarray(values, dtype=float)
+            out.append(finite_array(arr if order is None else arr[order], field))
         return tuple(out)
 
 
@@ -139,9 +142,9 @@ def read_reference(msg):
     t = point.transforms[0].translation
     v = point.velocities[0].linear
     a = point.accelerations[0].linear
-    return (_finite((t.x, t.y, t.z), 'points[0].transforms[0].translation'),
-            _finite((v.x, v.y, v.z), 'points[0].velocities[0].linear'),
-            _finite((a.x, a.y, a.z), 'points[0].accelerations[0].linear'))
+    return (finite_array((t.x, t.y, t.z), 'points[0].transforms[0].translation'),
+            finite_array((v.x, v.y, v.z), 'points[0].velocities[0].linear'),
+            finite_array((a.x, a.y, a.z), 'points[0].accelerations[0].linear'))
 
 
 def make_reference(frame_id=BASE_FRAME):
@@ -171,7 +174,7 @@ def fill_reference(msg, ns, p, v, a):
 
 
 def read_vector3(vec, field):
-    return _finite((vec.x, vec.y, vec.z), field)
+    return finite_array((vec.x, vec.y, vec.z), field)
 
 
 def read_wrench(msg, field='wrench'):

@@ -25,8 +25,9 @@ class StartupError(RuntimeError):
 
 @dataclass
 class Spec:
-    """One parameter: ``default`` fixes its type (use 'int_array' or 'double_array' as kind
-    for arrays that may be empty).  ``check(value) -> reason or None`` adds semantic checks."""
+    """One parameter: ``default`` fixes its type (use 'int_array' or 'string_array' as kind
+    for arrays that may be empty; their default is the empty list).
+    ``check(value) -> reason or None`` adds semantic checks."""
 
     name: str
     default: object
@@ -37,9 +38,12 @@ class Spec:
     kind: Optional[str] = None
 
 
+ARRAY_KINDS = {'int_array': int, 'string_array': str}
+
+
 def _descriptor(spec):
     d = ParameterDescriptor(description=spec.description, read_only=spec.read_only)
-    if spec.kind == 'int_array':
+    if spec.kind in ARRAY_KINDS:
         d.dynamic_typing = True   # an empty list has no type in YAML or on the command line
     elif spec.range is not None:
         lo, hi = spec.range
@@ -55,20 +59,22 @@ def _descriptor(spec):
 
 def _normalise(spec, value):
     """Turn a raw parameter value into the spec's Python type; returns (value, reason)."""
-    if spec.kind == 'int_array':
+    if spec.kind in ARRAY_KINDS:
+        item = ARRAY_KINDS[spec.kind]
+        what = 'integers' if item is int else 'strings'
         if value is None:
             return [], None
         if isinstance(value, (bytes, bytearray)) or (hasattr(value, '__len__')
                                                      and len(value) == 0):
             return [], None
-        if isinstance(value, int) and not isinstance(value, bool):
+        if isinstance(value, item) and not isinstance(value, bool):
             value = [value]
         try:
             values = list(value)
         except TypeError:
-            return None, f'expected a list of integers, got {value!r}'
-        if not all(isinstance(v, int) and not isinstance(v, bool) for v in values):
-            return None, f'expected a list of integers, got {value!r}'
+            return None, f'expected a list of {what}, got {value!r}'
+        if not all(isinstance(v, item) and not isinstance(v, bool) for v in values):
+            return None, f'expected a list of {what}, got {value!r}'[:300]
         return values, None
     if value is None:
         return None, 'cannot be unset'
@@ -95,7 +101,7 @@ class ParameterSet:
         self.values = {}
         self.on_change = on_change
         for spec in specs:
-            default = None if spec.kind == 'int_array' else spec.default
+            default = None if spec.kind in ARRAY_KINDS else spec.default
             try:
                 raw = node.declare_parameter(spec.name, default, _descriptor(spec)).value
             except (ParameterException, TypeError, ValueError) as exc:
@@ -132,7 +138,7 @@ class ParameterSet:
             if spec.read_only:
                 return SetParametersResult(successful=False,
                                            reason=f'{param.name}: read-only (set at start)')
-            if (spec.kind != 'int_array' and param.type_ != Parameter.Type.NOT_SET
+            if (spec.kind not in ARRAY_KINDS and param.type_ != Parameter.Type.NOT_SET
                     and not isinstance(spec.default, (list, tuple))
                     and _type_of(spec.default) != param.type_):
                 return SetParametersResult(successful=False,

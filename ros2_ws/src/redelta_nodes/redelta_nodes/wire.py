@@ -36,10 +36,11 @@ import numpy as np
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
 from trajectory_msgs.msg import MultiDOFJointTrajectory
 
-from .conversions import (BASE_FRAME, JointStateReader, MessageError, make_reference,
-                          read_reference, read_wrench, stamp_ns)
+from .conversions import (BASE_FRAME, JointStateReader, MessageError, finite_array,
+                          make_reference, read_reference, read_wrench, stamp_ns)
 
 NS = 1_000_000_000
 _SIZES = {'i': 4, 'I': 4, 'd': 8}
@@ -273,26 +274,68 @@ class JointStateInput:
     field of ``fields`` in robot order).  The fixed layout of :func:`joint_state_layout` with
     ``sent_fields`` (what the standard publisher fills: the plant all three, the distributor
     only effort; default ``fields``) when a sample has it and finite values; else the general
-    route (any joint order, other fields), whose MessageError names what is wrong."""
+    route (any joint order, other fields), whose MessageError names what is wrong.
+    ``ignore_unknown``: names that are no robot joint are skipped, not refused.  ``sent_names``:
+    the joint order of the fixed layout (default ``joint_names``: the robot's)."""
 
-    def __init__(self, joint_names, fields, sent_fields=None):
+    def __init__(self, joint_names, fields, sent_fields=None, ignore_unknown=False,
+                 sent_names=None):
         self.fields = tuple(fields)
         sent = self.fields if sent_fields is None else tuple(sent_fields)
         missing = set(self.fields) - set(sent)
         if missing:
             raise ValueError(f'fields {sorted(missing)} are not among sent_fields {sent}')
         self.n = n = len(joint_names)
-        self.layout = joint_state_layout(joint_names, sent)
+        sent_names = list(joint_names if sent_names is None else sent_names)
+        self.layout = joint_state_layout(sent_names, sent)
         self._slices = [slice(2 + sent.index(f) * n, 2 + (sent.index(f) + 1) * n)
                         for f in self.fields]
-        self.reader = JointStateReader(joint_names, self.fields)
+        order = [sent_names.index(name) for name in joint_names]
+        self._order = None if order == list(range(n)) else np.array(order)
+        self.reader = JointStateReader(joint_names, self.fields, ignore_unknown)
 
     def read(self, data):
         values = self.layout.decode(data)
         if values is not None and all_finite(values[2:]):
-            return values[0] * NS + values[1], tuple(np.array(values[s]) for s in self._slices)
+            arrays = tuple(np.array(values[s]) for s in self._slices)
+            if self._order is not None:
+                arrays = tuple(a[self._order] for a in arrays)
+            return values[0] * NS + values[1], arrays
         msg = _message(self.layout, data)
         return stamp_ns(msg.header.stamp), self.reader.read(msg)
+
+
+def effort_array_layout(n):
+    """std_msgs/Float64MultiArray with an empty layout and ``n`` values: what
+    effort_controllers/JointGroupEffortController takes on its commands topic (one effort per
+    joint of its ``joints`` parameter, in that order).  Values: the ``n`` efforts."""
+    def fill(msg, values):
+        msg.data = list(values)
+
+    return FixedLayout(Float64MultiArray, Float64MultiArray, fill, 'd' * n)
+
+
+class EffortArrayInput:
+    """Reads Float64MultiArray effort commands taken raw: (n,) N m in robot order, from
+    ``order`` (controller position i holds robot joint order[i]).  The layout is ignored, as
+    the effort controller does; the data must hold exactly n finite values."""
+
+    def __init__(self, order):
+        self.order = np.asarray(order)
+        self.n = len(self.order)
+        self.layout = effort_array_layout(self.n)
+
+    def read(self, data):
+        values = self.layout.decode(data)
+        if values is None or not all_finite(values):
+            msg = _message(self.layout, data)
+            if len(msg.data) != self.n:
+                raise MessageError(f'data: expected {self.n} values (one per controller '
+                                   f'joint), got {len(msg.data)}')
+            values = finite_array(msg.data, 'data')
+        tau = np.empty(self.n)
+        tau[self.order] = values
+        return tau
 
 
 class ReferenceInput:
@@ -326,6 +369,7 @@ class WrenchInput:
         return stamp_ns(msg.header.stamp), read_wrench(msg)
 
 
-__all__ = ['FixedLayout', 'JOINT_FIELDS', 'JointStateInput', 'ReferenceInput', 'WrenchInput',
-           'all_finite', 'joint_state_layout', 'pose_layout', 'reference_layout',
-           'split_stamp', 'wrench_layout']
+__all__ = ['EffortArrayInput', 'FixedLayout', 'JOINT_FIELDS', 'JointStateInput',
+           'ReferenceInput', 'WrenchInput', 'all_finite', 'effort_array_layout',
+           'joint_state_layout', 'pose_layout', 'reference_layout', 'split_stamp',
+           'wrench_layout']
