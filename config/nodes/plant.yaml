@@ -27,3 +27,6 @@
     wait_for_subscribers: 0         # lockstep: joint_states subscribers needed before step 0
     wait_for_pose_subscribers: 0    # lockstep: platform_pose subscribers needed before step 0
     max_steps: 0                    # lockstep: stop after this many steps (0: never)
+    # joint_command (redelta's stamped topics) | ros2_control (docs/ros2_control.md)
+    command_interface: joint_command
+    controller_name: effort_controller   # ros2_control: /<controller_name>/commands

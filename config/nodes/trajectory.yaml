@@ -23,4 +23,7 @@
     max_acceleration: [20.0, 20.0, 20.0]
     max_jerk: [600.0, 600.0, 600.0]
     reachability_margin: 0.02
+    # joint_command (redelta's stamped topics) | ros2_control (docs/ros2_control.md)
+    command_interface: joint_command
+    controller_name: effort_controller   # ros2_control: /<controller_name>/commands
     use_sim_time: true

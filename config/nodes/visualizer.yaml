@@ -13,3 +13,6 @@
     wrench_scale: 0.0002      # m per N of the wrench arrow
     path_points: 2000         # reference positions kept for the path
     max_loop_residual: 0.001  # m: joint_states whose angles close the loops worse are dropped
+    # joint_command (redelta's stamped topics) | ros2_control (docs/ros2_control.md)
+    command_interface: joint_command
+    controller_name: effort_controller   # ros2_control: /<controller_name>/commands

@@ -220,10 +220,8 @@ def test_real_time_answers_every_state_at_its_own_time(ros_node, tmp_path):
     stamp, computed with the reference interpolated at that time between the two around it
     (the trajectory publishes ahead): checked against the control law in closed form."""
     import time
-    from geometry_msgs.msg import WrenchStamped
     from sensor_msgs.msg import JointState
     from redelta_nodes import qos
-    from redelta_nodes.conversions import fill_reference, make_reference
     commands = []
     ros_node.create_subscription(JointState, '/rt/joint_command', commands.append,
                                  qos.REALTIME)
@@ -243,16 +241,8 @@ def test_real_time_answers_every_state_at_its_own_time(ros_node, tmp_path):
         published = [t0 - 10_000_000]       # references 10 ms apart, kept 0.3 s ahead
 
         def publish_ahead():
-            while published[-1] < time.time_ns() + 300_000_000:
-                ns = published[-1] + 10_000_000
-                pubs[0].publish(fill_reference(make_reference(), ns, reference_at(t0, ns),
-                                               velocity, np.zeros(3)))
-                wrench = WrenchStamped()
-                wrench.header.stamp.sec, wrench.header.stamp.nanosec = divmod(ns, 10**9)
-                wrench.wrench.force.x, wrench.wrench.force.y, wrench.wrench.force.z = map(
-                    float, w_ff)
-                pubs[1].publish(wrench)
-                published.append(ns)
+            publish_references_ahead(pubs, published, lambda ns: reference_at(t0, ns),
+                                     velocity, w_ff)
         answered, sent = {}, set()
         p = P_REF + np.array([3e-4, -1e-4, 2e-4])
         deadline = time.monotonic() + 20.0
@@ -372,6 +362,24 @@ def test_no_command_before_its_subscribers_are_there(ros_node, tmp_path):
         assert proc.stop() == 0, proc.output()
 
 
+def publish_references_ahead(pubs, published, position_at, velocity, w_ff):
+    """Real time: references (``position_at(ns)``, ``velocity``) and feedforwards ``w_ff`` on
+    ``pubs`` (of :func:`distributor_in`), 10 ms apart after ``published[-1]`` (ns, appended
+    to), until 0.3 s ahead of now (the trajectory node publishes ahead too)."""
+    import time
+    from geometry_msgs.msg import WrenchStamped
+    from redelta_nodes.conversions import fill_reference, make_reference
+    while published[-1] < time.time_ns() + 300_000_000:
+        ns = published[-1] + 10_000_000
+        pubs[0].publish(fill_reference(make_reference(), ns, position_at(ns), velocity,
+                                       np.zeros(3)))
+        wrench = WrenchStamped()
+        wrench.header.stamp.sec, wrench.header.stamp.nanosec = divmod(ns, 10**9)
+        wrench.wrench.force.x, wrench.wrench.force.y, wrench.wrench.force.z = map(float, w_ff)
+        pubs[1].publish(wrench)
+        published.append(ns)
+
+
 def distributor_in(ros_node, tmp_path, namespace, stream, control, overrides):
     """A distributor of its own in /``namespace`` (wall clock, ``overrides`` as ``-p``) and
     the test's publishers of its inputs: (reference, feedforward, joint_states), process."""
@@ -397,3 +405,71 @@ def distributor_in(ros_node, tmp_path, namespace, stream, control, overrides):
 def rclpy_spin_once(node):
     import rclpy
     rclpy.spin_once(node, timeout_sec=0.05)
+
+
+def test_ros2_control_reads_joint_states_by_name_and_commands_in_controller_order(
+        ros_node, tmp_path):
+    """command_interface ros2_control (real time): the state comes on /joint_states with the
+    joints in another order than the robot YAML's and one joint that is not the robot's; the
+    answer is a Float64MultiArray on /<controller_name>/commands in the order of
+    controller_joints, and J^T tau is the control law's wrench (closed form)."""
+    import time
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray
+    from redelta_nodes import qos
+    controller_joints = list(reversed(ROBOT.joint_names))
+    commands = []
+    ros_node.create_subscription(Float64MultiArray, '/rc_effort/commands', commands.append,
+                                 qos.REALTIME)
+    pubs, proc = distributor_in(
+        ros_node, tmp_path, 'rc', qos.stream(False), qos.control(False),
+        ['lockstep:=false', 'state_timeout:=0.5', 'command_interface:=ros2_control',
+         'controller_name:=rc_effort', f'controller_joints:=[{",".join(controller_joints)}]'])
+    states = ros_node.create_publisher(JointState, '/joint_states', qos.control(False))
+    p = P_REF + np.array([3e-4, -1e-4, 2e-4])
+    w_ff = ROBOT.gravity_wrench(P_REF)
+    # the broadcaster's order: arms 2, 4, a gripper, 1, 3
+    names = [ROBOT.joint_names[i] for i in (1, 3)] + ['gripper_joint'] + \
+        [ROBOT.joint_names[i] for i in (0, 2)]
+    picked = [ROBOT.joint_names.index(n) if n in ROBOT.joint_names else None for n in names]
+    q = ROBOT.inverse_kinematics(p)
+
+    def joint_values(values, extra):
+        return [extra if i is None else float(values[i]) for i in picked]
+    try:
+        for pub in pubs[:2] + [states]:
+            spin_until(ros_node, lambda: pub.get_subscription_count() > 0, 20.0,
+                       'ros2_control distributor subscriptions', [proc])
+        published = [time.time_ns() - 10_000_000]
+        deadline = time.monotonic() + 20.0
+        while len(commands) < 5:
+            assert time.monotonic() < deadline, (len(commands), proc.output()[-2000:])
+            publish_references_ahead(pubs, published, lambda ns: P_REF, np.zeros(3), w_ff)
+            state = JointState(name=names, position=joint_values(q, 0.3),
+                               velocity=joint_values(np.zeros(ROBOT.n), float('nan')),
+                               effort=joint_values(np.zeros(ROBOT.n), 1.0))
+            state.header.stamp.sec, state.header.stamp.nanosec = divmod(time.time_ns(), 10**9)
+            states.publish(state)
+            until = time.monotonic() + 0.02
+            spin_until(ros_node, lambda: time.monotonic() > until, 5.0, 'answers', [proc])
+        wrench = w_ff + ROBOT.mass_matrix(p) @ (KP * (P_REF - p))
+        for cmd in commands:
+            assert len(cmd.data) == ROBOT.n
+            tau = np.empty(ROBOT.n)
+            tau[[ROBOT.joint_names.index(j) for j in controller_joints]] = cmd.data
+            np.testing.assert_allclose(ROBOT.jacobian(p).T @ tau, wrench, atol=1e-6)
+        assert 'Traceback' not in proc.output()
+    finally:
+        assert proc.stop() == 0, proc.output()
+
+
+@pytest.mark.parametrize('joints, why', [
+    ('[arm_1_joint,arm_2_joint,arm_3_joint]', "are not the robot's joints"),
+    ('[arm_1_joint,arm_1_joint,arm_3_joint,arm_4_joint]', "are not the robot's joints"),
+])
+def test_ros2_control_joints_must_be_the_robots(tmp_path, joints, why):
+    from node_support import assert_startup_error
+    proc = start_node('distributor', tmp_path, ['lockstep:=false', 'use_sim_time:=false',
+                                                'command_interface:=ros2_control',
+                                                f'controller_joints:={joints}'])
+    assert_startup_error(proc, why)

@@ -237,3 +237,57 @@ def test_sigterm_stops_a_busy_plant_cleanly(ros_node, io, tmp_path):
     finally:
         plant.stop()
     assert 'Traceback' not in plant.output() and 'Exception in' not in plant.output()
+
+
+def test_lockstep_plant_over_ros2_control(ros_node, io, tmp_path):
+    """command_interface ros2_control: /joint_states in the order of controller_joints, effort
+    commands as Float64MultiArray on /effort_controller/commands in that order, each taken as
+    the command of the newest state (without a stamp, two commands step twice).  The applied
+    effort in the plant's diagnostics (robot order) is the command reordered."""
+    import json
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray
+    from redelta_nodes import qos
+    _, _, _, diags = io
+    joints = [ROBOT.joint_names[i] for i in (2, 0, 3, 1)]
+    order = [ROBOT.joint_names.index(j) for j in joints]
+    states = []
+    ros_node.create_subscription(JointState, '/joint_states', states.append, qos.CONTROL)
+    pub = ros_node.create_publisher(Float64MultiArray, '/effort_controller/commands',
+                                    qos.CONTROL)
+    plant = start_node('plant', tmp_path, ['resend_period:=0.05',
+                                           'command_interface:=ros2_control',
+                                           f'controller_joints:=[{",".join(joints)}]'])
+    procs = [plant]
+
+    def at_step(k):
+        return [m for m in states if step_of(m) == k]
+    try:
+        spin_until(ros_node, lambda: at_step(0), 20.0, '/joint_states of step 0', procs)
+        first = at_step(0)[-1]
+        assert list(first.name) == joints
+        np.testing.assert_allclose(first.position, ROBOT.inverse_kinematics(START)[order],
+                                   atol=1e-12)
+        spin_until(ros_node, lambda: pub.get_subscription_count() > 0, 10.0, 'plant sub',
+                   procs)
+        tau = gravity_torque() + np.array([0.5, -0.25, 0.125, -1.0])   # robot order
+        pub.publish(Float64MultiArray(data=tau[order].tolist()))
+        spin_until(ros_node, lambda: at_step(1), 10.0, 'step 1', procs)
+        np.testing.assert_allclose(at_step(1)[-1].effort, tau[order], atol=1e-12)
+
+        def applied():
+            status = [s for s in diags.statuses if s.name.endswith('plant')
+                      and values(s).get('steps') == '1']
+            return status and json.loads(values(status[-1])['applied_effort'])
+        spin_until(ros_node, applied, 10.0, 'status after step 1', procs)
+        np.testing.assert_allclose(applied(), np.round(tau, 4), atol=1e-12)
+        pub.publish(Float64MultiArray(data=[1.0, 2.0]))
+        spin_until(ros_node, lambda: diags.find('plant', 'expected 4 values (one per '
+                                                'controller joint)'), 10.0,
+                   'a short command refused', procs)
+        assert not at_step(2)
+        pub.publish(Float64MultiArray(data=tau[order].tolist()))
+        pub.publish(Float64MultiArray(data=tau[order].tolist()))
+        spin_until(ros_node, lambda: at_step(3), 10.0, 'two commands, two steps', procs)
+    finally:
+        assert plant.stop() == 0, plant.output()

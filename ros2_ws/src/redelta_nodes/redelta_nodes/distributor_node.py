@@ -26,6 +26,12 @@ taken, at most ``state_timeout`` old and at most ``stamp_tolerance`` in the futu
 that no reference covers within ``reference_timeout`` is not answered (the plant's safe stop
 takes over), and neither is anything while states stop coming (reported).
 
+``command_interface: ros2_control`` (redelta_nodes.command_interface): the commands go as
+Float64MultiArray on ``/<controller_name>/commands`` in the order of ``controller_joints``, the
+states come from joint_state_broadcaster's ``/joint_states`` by name; a re-sent lockstep state
+is answered only if its answer was not sent yet (an unstamped second answer would be taken for
+the next step's).
+
 Untrusted input: a state feeds the failure detector only when a command is computed from it
 (and once), so a malformed or hostile sample neither blocks the genuine one of its step nor
 flags a motor; a second writer on an input topic is reported as ERROR
@@ -51,14 +57,14 @@ from redelta_core.control import ActuatorFailureDetector, StateEstimator, TaskSp
 from redelta_core.distribution import DistributionStatus, TorqueDistributor
 
 from . import qos
+from .command_interface import CommandInterface, interface_specs
 from .common import (ERROR, STEADY, WARN, Diagnostics, DropCounter, ThrottledLog,
                      executor_spec, run_node)
 from .conversions import MessageError, loop_residual_problem, stamp_problem
 from .node_base import ControlNode, PublisherWatch
 from .parameters import ParameterSet, Spec, StartupError, load_robot_parameter, one_of
 from .stamp_buffer import StampBuffer
-from .wire import (JOINT_FIELDS, JointStateInput, ReferenceInput, WrenchInput,
-                   joint_state_layout, split_stamp)
+from .wire import JOINT_FIELDS, ReferenceInput, WrenchInput
 
 NS = 1_000_000_000
 WINDOW = 20000          # solve times kept for the percentiles
@@ -130,6 +136,7 @@ def parameter_specs():
              'future are dropped (clock offset between hosts)', (0.0, 1.0)),
         Spec('buffer_capacity', 20000, 'lockstep: references and feedforwards kept per topic '
              'for steps still to come', (100, 10000000), read_only=True),
+        *interface_specs(),
         executor_spec(),
     ]
 
@@ -166,10 +173,12 @@ class DistributorNode(ControlNode):
         self.drops = DropCounter(self, self.diagnostics)
         self.log = ThrottledLog(self.get_logger())
         # the per-step topics are taken and published as bytes (redelta_nodes.wire)
-        self.state_input = JointStateInput(self.robot.joint_names, JOINT_FIELDS)
+        self.interface = CommandInterface.from_parameters(self.robot.joint_names, prm)
+        self.state_topic = self.interface.state_topic
+        self.state_input = self.interface.state_input(JOINT_FIELDS)
         self.reference_input = ReferenceInput()
         self.wrench_input = WrenchInput()
-        self.command_layout = joint_state_layout(self.robot.joint_names, ('effort',))
+        self.encode_command = self.interface.command_encoder()
         capacity = prm['buffer_capacity']
         self.dt_ns = int(round(NS / prm['rate']))
         self.pending_state = None       # lockstep: (stamp ns, q, qdot, effort) of the next step
@@ -181,9 +190,11 @@ class DistributorNode(ControlNode):
         self.last_command = None        # (stamp ns, tau)
         self.last_answer = 0.0          # lockstep: steady time of the last re-sent answer
         self.command = None             # the serialized joint_command of last_command
-        self.pub = self.create_publisher(JointState, 'joint_command', qos.control(self.lockstep))
+        self.command_sent = False       # ... and whether it was published
+        self.pub = self.create_publisher(self.interface.command_type,
+                                         self.interface.command_topic, qos.control(self.lockstep))
         self.subscribers_ready = False
-        self.create_subscription(JointState, 'joint_states', self._on_state,
+        self.create_subscription(JointState, self.state_topic, self._on_state,
                                  qos.control(self.lockstep), raw=True)
         self.create_subscription(MultiDOFJointTrajectory, 'reference', self._on_reference,
                                  qos.stream(self.lockstep), raw=True)
@@ -198,7 +209,7 @@ class DistributorNode(ControlNode):
         self.last_stamp = None
         self.events = deque(maxlen=EVENTS_KEPT)
         self.watch = PublisherWatch(
-            self, {'joint_states': 1, 'reference': 1, 'wrench_feedforward': 1}, self._report)
+            self, {self.state_topic: 1, 'reference': 1, 'wrench_feedforward': 1}, self._report)
         self.create_timer(0.5, self._report, clock=STEADY)
         self.stale_timer = None
         if not self.lockstep:
@@ -249,20 +260,25 @@ class DistributorNode(ControlNode):
         try:
             ns, (q, qd, effort) = self.state_input.read(data)
         except MessageError as exc:
-            self.drops.drop('joint_states', str(exc))
+            self.drops.drop(self.state_topic, str(exc))
             return
         if not self.lockstep:
             self._on_real_time_state(ns, q, qd, effort)
             return
         if self.last_command is not None and ns == self.last_command[0]:
-            # the plant re-sent the state of the step just answered: answer again
+            # the plant re-sent the state of the step just answered: answer again.  Unstamped
+            # (ros2_control) only if the answer was not sent yet: a second one would be taken
+            # for the next step's.
+            if self.interface.ros2_control and self.command_sent:
+                return
             now = time.monotonic()
             if now - self.last_answer >= RESEND_ANSWER_S and self._subscribers_ready():
                 self.last_answer = now
                 self.pub.publish(self.command)
+                self.command_sent = True
             return
         if self.last_command is not None and ns != self.last_command[0] + self.dt_ns:
-            self.drops.drop('joint_states', f'stamp {ns} ns is not the next step ('
+            self.drops.drop(self.state_topic, f'stamp {ns} ns is not the next step ('
                             f'{self.last_command[0] + self.dt_ns} ns)')
             return
         self.pending_state = (ns, q, qd, effort)
@@ -276,7 +292,7 @@ class DistributorNode(ControlNode):
                                int(self.params['state_timeout'] * NS),
                                int(self.params['stamp_tolerance'] * NS))
         if reason is not None:
-            self.drops.drop('joint_states', reason)
+            self.drops.drop(self.state_topic, reason)
             return
         self.latest_state = (ns, time.monotonic())
         if self.stale:
@@ -396,17 +412,17 @@ class DistributorNode(ControlNode):
         try:
             state = self.state_estimator.estimate(q, qd)
         except (ValueError, np.linalg.LinAlgError) as exc:
-            self.drops.drop('joint_states', f'state estimate failed: {exc}')
+            self.drops.drop(self.state_topic, f'state estimate failed: {exc}')
             return False
         reason = loop_residual_problem(state.residual, self.params['max_loop_residual'])
         if reason is not None:
-            self.drops.drop('joint_states', reason)
+            self.drops.drop(self.state_topic, reason)
             return False
         if lead:
             try:
                 state = state.predicted(self.robot, lead)
             except (ValueError, np.linalg.LinAlgError) as exc:
-                self.drops.drop('joint_states', f'state predicted {lead} s ahead: {exc}')
+                self.drops.drop(self.state_topic, f'state predicted {lead} s ahead: {exc}')
                 return False
         if effort is not None:
             self._check_failures(effort)
@@ -420,8 +436,9 @@ class DistributorNode(ControlNode):
         dt = 0.0 if self.last_stamp is None else (ns - self.last_stamp) * 1e-9
         self.copper_energy += result.copper_loss * dt
         self.last_stamp = ns
-        self.command = self.command_layout.encode((*split_stamp(ns), *tau.tolist()))
-        if self._subscribers_ready():
+        self.command = self.encode_command(ns, tau)
+        self.command_sent = self._subscribers_ready()
+        if self.command_sent:
             self.pub.publish(self.command)
         self.last_command = (ns, tau)
         self.compute_times[(self.steps - 1) % WINDOW] = time.perf_counter() - started

@@ -23,6 +23,12 @@ braked for 5 / safe_stop_damping s) holds the platform until commands are fresh 
 reported on /diagnostics with the age of the last command and the ticks since it when the
 stop engaged.
 
+``command_interface: ros2_control`` (redelta_nodes.command_interface): the plant stands in
+for a controller manager with joint_state_broadcaster and an effort controller: it publishes
+``/joint_states`` in the order of ``controller_joints`` and takes Float64MultiArray efforts on
+``/<controller_name>/commands``, unstamped (lockstep: each as the command of the state
+published last; real time: the newest holds, fresh by its arrival).
+
 Untrusted input: every message is checked (names, lengths, finite values, stamps, the
 external wrench's frame and magnitude) and dropped with a reason; a second writer on
 joint_command is reported as ERROR (:class:`redelta_nodes.node_base.PublisherWatch`).
@@ -39,13 +45,14 @@ from redelta_core import UnreachableError
 from redelta_core.simulation import Friction, PlantSimulator, SafeStop
 
 from . import qos
+from .command_interface import CommandInterface, interface_specs
 from .common import (ERROR, OK, STEADY, WARN, Diagnostics, DropCounter, ThrottledLog,
                      executor_spec, run_node)
 from .conversions import MessageError, ns_to_stamp, read_wrench, stamp_problem
 from .node_base import ControlNode, PublisherWatch
 from .parameters import (ParameterSet, Spec, StartupError, finite_vector,
                          load_robot_parameter, one_of)
-from .wire import JointStateInput, joint_state_layout, pose_layout, split_stamp
+from .wire import pose_layout, split_stamp
 
 NS = 1_000_000_000
 WINDOW = 20000
@@ -106,6 +113,7 @@ def parameter_specs():
              read_only=True),
         Spec('wait_for_pose_subscribers', 0, 'lockstep: do not start before platform_pose '
              'has this many subscribers', (0, 100), read_only=True),
+        *interface_specs(),
         executor_spec(),
     ]
 
@@ -157,18 +165,20 @@ class PlantNode(ControlNode):
         self.drops = DropCounter(self, self.diagnostics)
         self.log = ThrottledLog(self.get_logger())
         # the per-step topics are taken and published as bytes (redelta_nodes.wire)
-        self.command_input = JointStateInput(robot.joint_names, ('effort',))
-        self.state_layout = joint_state_layout(robot.joint_names)
+        self.interface = CommandInterface.from_parameters(robot.joint_names, prm)
+        self.command_topic = self.interface.command_topic
+        self.command_input = self.interface.command_input()
+        self.encode_state = self.interface.state_encoder()
         self.pose_layout = pose_layout()
         self.external_force = None
         self.clock_msg = Clock()
-        self.state_pub = self.create_publisher(JointState, 'joint_states',
+        self.state_pub = self.create_publisher(JointState, self.interface.state_topic,
                                                qos.control(self.lockstep))
         self.pose_pub = self.create_publisher(PoseStamped, 'platform_pose', qos.MONITOR)
         self.clock_pub = self.create_publisher(Clock, '/clock', qos.control(self.lockstep)) \
             if self.lockstep else None
-        self.create_subscription(JointState, 'joint_command', self._on_command,
-                                 qos.control(self.lockstep), raw=True)
+        self.create_subscription(self.interface.command_type, self.command_topic,
+                                 self._on_command, qos.control(self.lockstep), raw=True)
         self.create_subscription(WrenchStamped, 'external_wrench', self._on_wrench,
                                  qos.control(self.lockstep))
         # statistics
@@ -196,7 +206,7 @@ class PlantNode(ControlNode):
                              prm['safe_stop_stiffness'])
         self.newest_command_ns = None   # real time: stamp of the newest command taken
         self.max_applied_ratio = 0.0    # max |applied| / limit over every step
-        self.watch = PublisherWatch(self, {'joint_command': 1}, self._report)
+        self.watch = PublisherWatch(self, {self.command_topic: 1}, self._report)
         self.create_timer(0.5, self._report, clock=STEADY)
         self.started = False
         if self.lockstep:
@@ -255,29 +265,37 @@ class PlantNode(ControlNode):
 
     def _on_command(self, data):
         try:
-            ns, (tau,) = self.command_input.read(data)
+            ns, tau = self.command_input.read(data)
         except MessageError as exc:
             self.rejected_commands += 1
-            self.drops.drop('joint_command', str(exc))
+            self.drops.drop(self.command_topic, str(exc))
             return
+        unstamped = ns is None      # ros2_control: it answers the newest state published
+        if unstamped and self.lockstep:
+            ns = self.sim.steps * self.dt_ns    # one command per state: the step's own
         if not self.lockstep:
             now = time.time_ns()
-            reason = stamp_problem(ns, now, self.newest_command_ns,
-                                   int(self.params['command_timeout'] * NS),
-                                   int(self.params['stamp_tolerance'] * NS))
-            if reason is not None:
-                self.rejected_commands += 1
-                self.drops.drop('joint_command', reason)
-                return
-            self.newest_command_ns = ns
+            if unstamped:
+                # as an effort controller: the newest command holds; fresh by its arrival
+                ns = None if self.rt_origin is None else self.rt_origin + \
+                    self.sim.steps * self.dt_ns
+            else:
+                reason = stamp_problem(ns, now, self.newest_command_ns,
+                                       int(self.params['command_timeout'] * NS),
+                                       int(self.params['stamp_tolerance'] * NS))
+                if reason is not None:
+                    self.rejected_commands += 1
+                    self.drops.drop(self.command_topic, reason)
+                    return
             stamp, published = self.published_at[
                 ((ns - self.rt_origin) // self.dt_ns) % PUBLISHED_KEPT] \
-                if self.rt_origin is not None else (None, 0)
-            if stamp == ns:
+                if ns is not None and self.rt_origin is not None else (None, 0)
+            if stamp == ns and ns != self.newest_command_ns:
                 latency = (now - published) * 1e-9
                 self.latencies[self.latency_count % WINDOW] = latency
                 self.latency_count += 1
                 self.latency_max = max(self.latency_max, latency)
+            self.newest_command_ns = ns
             self.safe.accept(tau, time.monotonic())
             return
         if ns != self.sim.steps * self.dt_ns or not self.started:
@@ -324,8 +342,8 @@ class PlantNode(ControlNode):
         # clock of every node without sim time)
         stamp = split_stamp(ns if self.lockstep else self.rt_origin + ns)
         meas = self.sim.measure()
-        state = self.state_layout.encode((*stamp, *meas.position.tolist(),
-                                          *meas.velocity.tolist(), *meas.effort.tolist()))
+        state = self.encode_state(stamp[0] * NS + stamp[1], meas.position, meas.velocity,
+                                  meas.effort)
         self.published_wall = time.perf_counter()
         if not self.lockstep:
             self.published_at[self.sim.steps % PUBLISHED_KEPT] = (

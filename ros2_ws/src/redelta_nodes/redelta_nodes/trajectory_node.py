@@ -45,14 +45,15 @@ from redelta_core.trajectory import (MotionLimits, MotionPlan, TrajectoryError, 
                                      prepare_task)
 
 from . import qos
+from .command_interface import CommandInterface, interface_specs
 from .common import (OK, STEADY, WARN, Diagnostics, DropCounter, ThrottledLog,
                      executor_spec, run_node)
-from .conversions import (JointStateReader, MessageError, loop_residual_problem, read_point,
-                          stamp_ns, stamp_problem)
+from .conversions import (MessageError, loop_residual_problem, read_point, stamp_ns,
+                          stamp_problem)
 from .node_base import ControlNode, PublisherWatch
 from .parameters import (ParameterSet, Spec, StartupError, finite_vector, load_robot_parameter,
                          resolve_config)
-from .wire import JOINT_FIELDS, JointStateInput, reference_layout, split_stamp
+from .wire import reference_layout, split_stamp
 
 NS = 1_000_000_000
 SAME_START = 1e-9        # m: a measured start this close to the task's start is the task's
@@ -104,6 +105,7 @@ def parameter_specs():
              check=finite_vector(positive=True)),
         Spec('reachability_margin', 0.02, 'a target is accepted when reachable with this '
              'margin (sin of the arm-forearm angle)', (0.0, 0.5)),
+        *interface_specs(),
         executor_spec(),
     ]
 
@@ -173,8 +175,9 @@ class TrajectoryNode(ControlNode):
         self.finished_reported = False
         # the measured platform: start pose and, in real time, supervision
         self.started = not prm['start_from_measured']
-        self.state_input = JointStateInput(self.robot.joint_names, ('position', 'velocity'),
-                                           sent_fields=JOINT_FIELDS)
+        self.interface = CommandInterface.from_parameters(self.robot.joint_names, prm)
+        self.state_topic = self.interface.state_topic
+        self.state_input = self.interface.state_input(('position', 'velocity'))
         self.estimator = StateEstimator(self.robot)
         self.latest_state = None     # (stamp ns, q, qdot, steady s)
         self.checked_stamp = None    # real time: stamp of the last state supervised
@@ -184,13 +187,14 @@ class TrajectoryNode(ControlNode):
         self.holds = 0
         self.state_sub = None
         self.command_sub = None      # real time: until a controller commands
-        self.command_reader = JointStateReader(self.robot.joint_names, ('effort',))
+        self.command_input = self.interface.command_input()
         self.commanded = False
         watched = {}
         if not self.started or not self.lockstep:
-            self.state_sub = self.create_subscription(JointState, 'joint_states', self._on_state,
+            self.state_sub = self.create_subscription(JointState, self.state_topic,
+                                                      self._on_state,
                                                       qos.control(self.lockstep), raw=True)
-            watched['joint_states'] = 1
+            watched[self.state_topic] = 1
         if self.lockstep:
             self.create_subscription(Clock, '/clock', self._on_clock, qos.control(self.lockstep))
             watched['/clock'] = 1
@@ -230,7 +234,7 @@ class TrajectoryNode(ControlNode):
         try:
             ns, (q, qd) = self.state_input.read(data)
         except MessageError as exc:
-            self.drops.drop('joint_states', str(exc))
+            self.drops.drop(self.state_topic, str(exc))
             return
         if not self.lockstep:
             newest = None if self.latest_state is None else self.latest_state[0]
@@ -238,7 +242,7 @@ class TrajectoryNode(ControlNode):
                                    int(self.params['state_timeout'] * NS),
                                    int(self.params['stamp_tolerance'] * NS))
             if reason is not None:
-                self.drops.drop('joint_states', reason)
+                self.drops.drop(self.state_topic, reason)
                 return
         if not self.started:
             self._start_from(q)
@@ -251,7 +255,7 @@ class TrajectoryNode(ControlNode):
                                        self.params['max_loop_residual'],
                                        bool(np.all(np.isfinite(result.position))))
         if reason is not None:
-            self.drops.drop('joint_states', reason)
+            self.drops.drop(self.state_topic, reason)
             return None
         return result.position
 
@@ -262,7 +266,7 @@ class TrajectoryNode(ControlNode):
         reason = loop_residual_problem(self.estimator.residual, self.params['max_loop_residual'],
                                        bool(np.all(np.isfinite(p))))
         if reason is not None:
-            self.drops.drop('joint_states', reason)
+            self.drops.drop(self.state_topic, reason)
         return reason is not None
 
     def _start_from(self, q):
@@ -282,10 +286,12 @@ class TrajectoryNode(ControlNode):
             # the plan runs once a controller commands: until then the reference holds the
             # measured pose, so neither a late distributor nor the plant's safe stop makes
             # the motion run away from the platform
-            self._enter_hold('waiting for a controller on joint_command', fault=False)
+            self._enter_hold(f'waiting for a controller on {self.interface.command_topic}',
+                             fault=False)
             self.hold['position'], self.hold['stale'] = p, False
             self.command_sub = self.create_subscription(
-                JointState, 'joint_command', self._on_command, qos.control(self.lockstep))
+                self.interface.command_type, self.interface.command_topic, self._on_command,
+                qos.control(self.lockstep), raw=True)
         if self.lockstep:
             # the start needs one state; every further one would only cost a wake-up
             self.destroy_subscription(self.state_sub)
@@ -293,9 +299,9 @@ class TrajectoryNode(ControlNode):
             if self.last_clock_step is not None:
                 self._publish_ahead(self.last_clock_step)
 
-    def _on_command(self, msg):
+    def _on_command(self, data):
         try:
-            self.command_reader.read(msg)
+            self.command_input.read(data)
         except MessageError:
             return
         self.commanded = True

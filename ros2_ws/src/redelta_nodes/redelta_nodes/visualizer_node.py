@@ -33,11 +33,12 @@ from redelta_core.drawing import capability_mesh
 from redelta_core.linkage import linkage, passive_joint_angles, passive_joint_names
 
 from . import qos
+from .command_interface import CommandInterface, interface_specs
 from .common import STEADY, Diagnostics, DropCounter, executor_spec, run_node
 from .conversions import MessageError, loop_residual_problem
 from .node_base import ControlNode
 from .parameters import ParameterSet, Spec, load_robot_parameter
-from .wire import JointStateInput, ReferenceInput
+from .wire import ReferenceInput
 
 NS = 1_000_000_000
 GREY = (0.25, 0.25, 0.25, 1.0)
@@ -60,6 +61,7 @@ def parameter_specs():
              read_only=True),
         Spec('max_loop_residual', 0.001, 'joint_states whose angles close the arm loops worse '
              'than this (RMS, m) are dropped: no platform pose has them', (1e-9, 1.0)),
+        *interface_specs(),
         executor_spec(),
     ]
 
@@ -83,15 +85,17 @@ class VisualizerNode(ControlNode):
         self.diagnostics = Diagnostics(self, self.robot.name)
         self.drops = DropCounter(self, self.diagnostics)
         lockstep = prm['lockstep']
-        self.state_input = JointStateInput(self.robot.joint_names, ('position',),
-                                           ('position', 'velocity', 'effort'))
-        self.command_input = JointStateInput(self.robot.joint_names, ('effort',))
+        self.interface = CommandInterface.from_parameters(self.robot.joint_names, prm)
+        self.state_topic = self.interface.state_topic
+        self.command_topic = self.interface.command_topic
+        self.state_input = self.interface.state_input(('position',))
+        self.command_input = self.interface.command_input()
         self.reference_input = ReferenceInput()
         control = qos.control(lockstep)
-        self.create_subscription(JointState, 'joint_states', self._on_state, control,
+        self.create_subscription(JointState, self.state_topic, self._on_state, control,
                                  raw=True)
-        self.create_subscription(JointState, 'joint_command', self._on_command, control,
-                                 raw=True)
+        self.create_subscription(self.interface.command_type, self.command_topic,
+                                 self._on_command, control, raw=True)
         self.create_subscription(MultiDOFJointTrajectory, 'reference', self._on_reference,
                                  qos.stream(lockstep), raw=True)
         self.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics,
@@ -113,15 +117,15 @@ class VisualizerNode(ControlNode):
         try:
             ns, (q,) = self.state_input.read(data)
         except MessageError as exc:
-            self.drops.drop('joint_states', str(exc))
+            self.drops.drop(self.state_topic, str(exc))
             return
         self.state = (ns, q)
 
     def _on_command(self, data):
         try:
-            _, (effort,) = self.command_input.read(data)
+            _, effort = self.command_input.read(data)
         except MessageError as exc:
-            self.drops.drop('joint_command', str(exc))
+            self.drops.drop(self.command_topic, str(exc))
             return
         self.torque = effort
 
@@ -216,7 +220,7 @@ class VisualizerNode(ControlNode):
             except (UnreachableError, ValueError, np.linalg.LinAlgError) as exc:
                 reason = f'no markers for this pose: {exc}'
         if reason is not None:
-            self.drops.drop('joint_states', reason)
+            self.drops.drop(self.state_topic, reason)
             self.state = None
             return
         self.marker_pub.publish(array)
