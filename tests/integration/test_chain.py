@@ -25,14 +25,18 @@ def plan_for(robot_name):
 
 
 def run_chain(tmp_path_factory, label, robot_name='4n-3', on_node=None, layout='processes',
-              **kw):
+              interface=None, **kw):
+    """``interface``: a CommandInterface (redelta_nodes.command_interface) the chain and
+    its monitor use (None: joint_command)."""
     from redelta_bringup.chain import ChainRun, chain_specs
     robot, plan = plan_for(robot_name)
     steps = int(np.ceil((plan.duration + 0.1) / DT))
+    if interface is not None:
+        kw.update(command_interface=interface.kind, controller_joints=interface.joints)
     specs = chain_specs(CONFIG, str(CONFIG / 'robots' / f'{robot_name}.yaml'), str(TASK),
                         cycles=1, start=plan.start, max_steps=steps, **kw)
     run = ChainRun(specs, robot.n, steps, tmp_path_factory.mktemp(label), on_node=on_node,
-                   joint_names=robot.joint_names, layout=layout)
+                   joint_names=robot.joint_names, layout=layout, interface=interface)
     run.robot, run.plan = robot, plan
     run.run(timeout=150.0)
     run.error = np.linalg.norm(run.pose - run.reference, axis=1)
@@ -169,6 +173,29 @@ def test_lockstep_is_deterministic_and_bad_inputs_are_dropped(nominal, disturbed
     assert 'not reachable' in logs['trajectory']
     for name in ('plant', 'distributor', 'kinematics'):
         assert 'dropped a message on' in logs[name]
+
+
+def test_ros2_control_commands_are_the_joint_command_ones(nominal, tmp_path_factory):
+    """The chain over the ros2_control topics (Float64MultiArray on
+    /effort_controller/commands, /joint_states), with the controller's joints in another
+    order than the robot YAML's: the plant receives bit for bit the torques of the nominal
+    run over joint_command, one command per step, and tracks the same."""
+    from redelta_nodes.command_interface import CommandInterface
+    robot = nominal.robot
+    joints = [robot.joint_names[i] for i in (2, 0, 3, 1)]
+    interface = CommandInterface.from_parameters(robot.joint_names, {
+        'command_interface': 'ros2_control', 'controller_name': 'effort_controller',
+        'controller_joints': joints})
+    run = run_chain(tmp_path_factory, 'ros2_control', interface=interface)
+    check_clean(run)
+    assert len(run.series['command']) == run.steps + 1      # one per state, none re-sent
+    both = np.all(np.isfinite(nominal.command) & np.isfinite(run.command), axis=1)
+    assert both.mean() > 0.9
+    np.testing.assert_array_equal(nominal.command[both], run.command[both])
+    np.testing.assert_array_equal(nominal.pose[both], run.pose[both])
+    err = run.error[np.isfinite(run.error)]
+    assert np.max(err) < 1e-4, np.max(err)
+    assert torques_within_limits(run)
 
 
 def test_unknown_payload_still_tracks(tmp_path_factory):

@@ -29,6 +29,7 @@ setup(
         config_files('robots'),
         config_files('rviz', '*.rviz'),
         config_files('foxglove', '*.json'),
+        config_files('ros2_control'),
     ],
     install_requires=['setuptools'],
     zip_safe=True,

@@ -232,10 +232,13 @@ class NodeProcess:
 def chain_specs(config, robot, task, cycles=None, method='qp', weighting='energy',
                 payload=0.0, plant_robot=None, fail_actuator=-1, fail_time=0.0,
                 lockstep=True, rate=1000.0, start=None, extra=None, max_steps=0,
-                plant_engine='model'):
+                plant_engine='model', command_interface='joint_command',
+                controller_joints=None):
     """The four node specs.  ``extra``: {node: {param: value}} more overrides.  ``max_steps``
     (lockstep): the plant stops after that many steps (0: never).  ``plant_engine``: the
-    plant's ``engine`` ('model' or 'mujoco')."""
+    plant's ``engine`` ('model' or 'mujoco').  ``command_interface``: 'joint_command' or
+    'ros2_control' (redelta_nodes.command_interface) with the effort controller's
+    ``controller_joints`` (None: the robot YAML's order)."""
     config = Path(config)
     sim = {'use_sim_time': lockstep}
     specs = {
@@ -253,6 +256,11 @@ def chain_specs(config, robot, task, cycles=None, method='qp', weighting='energy
         'trajectory': {'robot': robot, 'task': task, 'rate': rate, 'lockstep': lockstep,
                        **sim},
     }
+    if command_interface != 'joint_command':
+        for name in ('plant', 'distributor', 'trajectory'):
+            specs[name]['command_interface'] = command_interface
+            if controller_joints:
+                specs[name]['controller_joints'] = list(controller_joints)
     if cycles:
         specs['trajectory']['cycles'] = int(cycles)
     if start is not None:
@@ -302,7 +310,8 @@ class ChainRun:
 
     def __init__(self, specs, n_joints, steps, log_dir, rate=1000.0, lockstep=True,
                  env=None, on_node=None, joint_names=None, executor='events',
-                 record=RECORDED, layout='processes', priority=None, cpus=None):
+                 record=RECORDED, layout='processes', priority=None, cpus=None,
+                 interface=None):
         if layout not in LAYOUTS:
             raise ValueError(f'layout: expected one of {sorted(LAYOUTS)}, got {layout!r}')
         self.layout = layout
@@ -328,6 +337,9 @@ class ChainRun:
         self.keep_open = False          # set by on_node to go on past the last step
         self.on_node = on_node
         self.joint_names = None if joint_names is None else list(joint_names)
+        # redelta_nodes.command_interface.CommandInterface of the chain (None: joint_command)
+        self.interface = interface if interface is not None and interface.ros2_control \
+            else None
         size = self.steps + 1 if self.record else 0      # nothing recorded: no arrays
         self.pose = np.full((size, 3), np.nan)
         self.reference = np.full((size, 3), np.nan)
@@ -405,6 +417,9 @@ class ChainRun:
         topics = {'reference': (MultiDOFJointTrajectory, 'reference'),
                   'command': (JointState, 'joint_command'),
                   'state': (JointState, 'joint_states')}
+        if self.interface is not None:
+            topics['command'] = (self.interface.command_type, self.interface.command_topic)
+            topics['state'] = (JointState, self.interface.state_topic)
         self._matched = [
             node.create_subscription(topics[kind][0], topics[kind][1], self.raw[kind].append,
                                      # the lockstep stream is transient-local; real time
@@ -448,6 +463,9 @@ class ChainRun:
         self.undecodable = 0
         self.series = {kind: [] for kind in self.raw}
         for kind, samples in self.raw.items():
+            if self.interface is not None and kind in ('command', 'state'):
+                self._decode_by_interface(kind, samples)
+                continue
             for data in samples:
                 try:
                     msg = deserialize_message(data, self.types[kind])
@@ -474,6 +492,34 @@ class ChainRun:
                     self.applied[k - 1] = values         # applied during step k-1 -> k
                     self.measured_q[k] = msg.position
             samples.clear()
+
+    def _decode_by_interface(self, kind, samples):
+        """ros2_control: states by joint name, commands unstamped (in lockstep the i-th one
+        is the command of step i: the plant takes one per state)."""
+        from redelta_nodes.conversions import MessageError
+        reader = (self.interface.command_input() if kind == 'command'
+                  else self.interface.state_input(('position', 'effort')))
+        count = 0
+        for data in samples:
+            try:
+                stamp, values = reader.read(data)
+            except MessageError:
+                self.undecodable += 1
+                continue
+            if kind == 'command':
+                stamp = count * self.dt_ns if self.lockstep else None
+                count += 1
+                self.series[kind].append((stamp, tuple(values)))
+                if stamp is not None and count - 1 <= self.steps:
+                    self.command[count - 1] = values
+                continue
+            q, effort = values
+            self.series[kind].append((stamp, tuple(effort)))
+            k = stamp // self.dt_ns
+            if 0 < k <= self.steps:
+                self.applied[k - 1] = effort
+                self.measured_q[k] = q
+        samples.clear()
 
     # ------------------------------------------------------------------ run
     def process_groups(self):

@@ -47,6 +47,12 @@ def parse_args(argv):
     parser.add_argument('--visualizer', action='store_true',
                         help='also run the visualizer node (its markers go into the bag; it '
                         'costs about 1 ms of CPU per simulated step)')
+    parser.add_argument('--ros2-control', action='store_true',
+                        help='command over the ros2_control topics: Float64MultiArray on '
+                        '/effort_controller/commands and /joint_states (docs/ros2_control.md)')
+    parser.add_argument('--controller-joints', nargs='+', default=None, metavar='JOINT',
+                        help="with --ros2-control: the effort controller's joints, in its "
+                        "order (default: the robot YAML's)")
     parser.add_argument('--timeout', type=float, default=120.0, help='wall-time limit, s')
     parser.add_argument('--frames', type=int, default=0, metavar='EVERY',
                         help='also render the recorded platform poses with MuJoCo, one PNG '
@@ -61,7 +67,22 @@ def parse_args(argv):
     return parser.parse_args(argv)
 
 
-def node_specs(args, config, robot_path, task_path, start, steps):
+def interface_overrides(interface):
+    """The parameters of a node that choose ``interface`` (a CommandInterface)."""
+    return {'command_interface': interface.kind, 'controller_joints': list(interface.joints)}
+
+
+def command_interface(args, robot):
+    """The CommandInterface of --ros2-control / --controller-joints; StartupError when the
+    joints are not the robot's."""
+    from redelta_nodes.command_interface import CommandInterface
+    return CommandInterface.from_parameters(robot.joint_names, {
+        'command_interface': 'ros2_control' if args.ros2_control else 'joint_command',
+        'controller_name': 'effort_controller',
+        'controller_joints': args.controller_joints or []})
+
+
+def node_specs(args, config, robot_path, task_path, start, steps, interface):
     """The processes of the demo; unless --no-bag, the bag recorder first (it records
     <output>/bag, docs/bags.md) and the plant waits for its subscriptions too; with
     --visualizer, the visualizer node, whose markers the bag then holds (open it in Foxglove
@@ -69,16 +90,19 @@ def node_specs(args, config, robot_path, task_path, start, steps):
     specs = chain_specs(config, str(robot_path), str(task_path), args.cycles, args.method,
                         args.weighting, args.payload, fail_actuator=args.fail_actuator,
                         fail_time=args.fail_time, start=start, max_steps=steps,
-                        plant_engine=args.plant_engine)
+                        plant_engine=args.plant_engine, command_interface=interface.kind,
+                        controller_joints=interface.joints)
     if args.visualizer:
         specs.append(NodeSpec('visualizer', config / 'nodes' / 'visualizer.yaml',
                               {'robot': str(robot_path), 'lockstep': True,
-                               'use_sim_time': True}))
+                               'use_sim_time': True, **interface_overrides(interface)}))
     if not args.no_bag:
         specs = wait_for_a_recorder(specs)
-        specs.insert(0, NodeSpec('recorder', config / 'nodes' / 'recorder.yaml',
-                                 {'output': str(Path(args.output) / 'bag'),
-                                  'use_sim_time': True}))
+        recorder = {'output': str(Path(args.output) / 'bag'), 'use_sim_time': True}
+        if interface.ros2_control:      # the controller's topics are outside the namespace
+            recorder['include_topics'] = ['/clock', '/diagnostics', interface.state_topic,
+                                          interface.command_topic]
+        specs.insert(0, NodeSpec('recorder', config / 'nodes' / 'recorder.yaml', recorder))
     return specs
 
 
@@ -302,19 +326,30 @@ def main(argv=None):
         print(f'demo: --fail-actuator {args.fail_actuator} outside 0..{robot.n - 1}',
               file=sys.stderr)
         return 2
+    if args.controller_joints and not args.ros2_control:
+        print('demo: --controller-joints needs --ros2-control', file=sys.stderr)
+        return 2
+    from redelta_nodes.parameters import StartupError
+    try:
+        interface = command_interface(args, robot)
+    except StartupError as exc:
+        print(f'demo: --controller-joints: {exc}', file=sys.stderr)
+        return 2
     dt = 1e-3
     steps = int(np.ceil((plan.duration + SETTLE) / dt))
     out = Path(args.output)
     specs = node_specs(args, config, robot_path.resolve(), task_path.resolve(), plan.start,
-                       steps)
+                       steps, interface)
     if not args.no_bag:
         shutil.rmtree(out / 'bag', ignore_errors=True)   # the previous run's bag
     # SIGTERM behaves like Ctrl-C: the finally clause in ChainRun.run stops every process
     signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
     run = ChainRun(specs, robot.n, steps, out / 'logs', joint_names=robot.joint_names,
-                   layout=args.layout)
+                   layout=args.layout, interface=interface)
+    over = (f', over ros2_control ({interface.command_topic}, joints '
+            f'{" ".join(interface.joints)})' if interface.ros2_control else '')
     print(f'demo: {robot.name}, task {task.name} x {args.cycles}, {steps} steps of 1 ms in '
-          f'lockstep, layout {args.layout}; ROS_DOMAIN_ID={run.env["ROS_DOMAIN_ID"]}',
+          f'lockstep{over}, layout {args.layout}; ROS_DOMAIN_ID={run.env["ROS_DOMAIN_ID"]}',
           flush=True)
     started = time.monotonic()
     try:
@@ -329,6 +364,7 @@ def main(argv=None):
     report, t, error = analyse(run, robot, plan, dt, fail_time)
     report['total_wall_time_s'] = time.monotonic() - started
     report['plant_engine'] = args.plant_engine
+    report['command_interface'] = interface.kind
     report['options'] = vars(args)
     write_outputs(out, run, robot, report, t, error)
     print(summary(report))
