@@ -52,3 +52,24 @@ def test_draw_refuses_a_pose_it_cannot_draw(tmp_path, capsys, pose, reason):
                  '--output', str(tmp_path / 'x.png')]) == 2
     err = capsys.readouterr().err
     assert 'redelta draw: error:' in err and reason in err, err
+
+
+def test_draw_puts_several_robots_in_one_picture_at_one_force_scale(tmp_path, capsys):
+    from itertools import product
+
+    from redelta_core import load_robot
+    from redelta_core.drawing import draw_gallery
+    names = ('3n', '4n-3', '6n-3')
+    out = tmp_path / 'gallery.png'
+    assert main(['draw', *(str(ROBOTS / f'{n}.yaml') for n in names), '--capability',
+                 '--output', str(out)]) == 0
+    assert out.read_bytes()[:8] == PNG
+    robots = [load_robot(ROBOTS / f'{n}.yaml') for n in names]
+    fig = draw_gallery(robots, capability=True)
+    assert [ax.get_title() for ax in fig.axes] == [f'{r.name} ({r.n} arms)' for r in robots]
+    # one scale for all: the largest extent of any zonotope (its torque-box corners through
+    # J^T, no hull) is drawn 0.45 m
+    extent = max(np.max(np.ptp(np.array(list(product(*zip(r.torque_min, r.torque_max))))
+                               @ r.jacobian(np.array([0.0, 0.0, -0.775])), axis=0))
+                 for r in robots)
+    assert f'0.1 m drawn = {0.1 * extent / 0.45:.0f} N' in fig._suptitle.get_text()

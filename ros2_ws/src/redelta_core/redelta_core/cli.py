@@ -7,7 +7,7 @@
     redelta cycle config/robots/*.yaml [--output output/cycle] [--payload 0 [0.5 ...]]
                   [--torque-margin 0] [--jerk-max 5000 | --no-jerk] [--blend-radius 0.0125]
                   [--plane-z -0.775] [--heading 0]
-    redelta draw ROBOT.yaml [--pose X Y Z] [--capability] [--output robot.png]
+    redelta draw ROBOT.yaml... [--pose X Y Z] [--capability] [--output robot.png]
     redelta mjcf ROBOT.yaml -o robot.xml     (from redelta_mujoco, when installed)
 
 Also runs as ``python -m redelta_core.cli ...``.  Exit status 0 on success, 2 on bad input
@@ -101,7 +101,8 @@ def _parser():
                           description='The whole linkage (base, motors, upper arms, both rods '
                           'of every parallelogram, platform) at a platform position, '
                           'optionally with its force capability zonotope.')
-    draw.add_argument('robot', help='robot YAML file')
+    draw.add_argument('robot', nargs='+', help='robot YAML file(s); several: one panel each '
+                      'in one picture')
     draw.add_argument('--pose', type=float, nargs=3, default=list(DEFAULT_POSE),
                       metavar=('X', 'Y', 'Z'), help='platform position, m (default 0 0 -0.775)')
     draw.add_argument('--capability', action='store_true',
@@ -146,11 +147,14 @@ def main(argv=None):
                   f'{summary["total_time_s"]:.2f} s; files in {args.output}')
         elif args.command == 'draw':
             from .config import load_robot
-            from .drawing import draw_robot
-            robot = load_robot(args.robot)
+            from .drawing import draw_gallery, draw_robot
+            robots = [load_robot(path) for path in args.robot]
             if not np.all(np.isfinite(args.pose)):
                 raise ValueError(f'--pose: expected 3 finite numbers, got {args.pose}')
-            draw_robot(robot, args.pose, capability=args.capability, path=args.output)
+            if len(robots) == 1:
+                draw_robot(robots[0], args.pose, capability=args.capability, path=args.output)
+            else:
+                draw_gallery(robots, args.pose, capability=args.capability, path=args.output)
             print(f'wrote {args.output}')
         elif args.command == 'cycle':
             centre = (PICK_AND_PLACE['centre'][0], PICK_AND_PLACE['centre'][1], args.plane_z)
