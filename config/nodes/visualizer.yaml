@@ -12,6 +12,8 @@
     capability_scale: 0.0001  # m per N of the zonotope
     wrench_scale: 0.0002      # m per N of the wrench arrow
     path_points: 2000         # reference positions kept for the path
+    path_spacing: 0.002       # m between the path's points
+    path_period: 0.5          # s: the path is re-sent at most this often (when it grew)
     max_loop_residual: 0.001  # m: joint_states whose angles close the loops worse are dropped
     # joint_command (redelta's stamped topics) | ros2_control (docs/ros2_control.md)
     command_interface: joint_command

@@ -126,12 +126,22 @@ def test_the_reference_path_is_drawn(ros_node, vis):
                                                         [0, 0, 0], [0, 0, 0]))
     send_state(vis, ROBOT.inverse_kinematics(P))
 
-    def drawn():
-        markers = by_name(vis['got']['markers'][-1]) if vis['got']['markers'] else {}
-        return 'reference' in markers and len(markers['reference'].points) >= 5
-    spin_until(ros_node, drawn, 10.0, 'the reference path', [vis['proc']])
-    np.testing.assert_allclose(points(by_name(vis['got']['markers'][-1])['reference'])[-5:],
-                               path, atol=1e-12)
+    def with_path():
+        return [m['reference'] for m in map(by_name, vis['got']['markers'])
+                if 'reference' in m and len(m['reference'].points) >= 5]
+    spin_until(ros_node, with_path, 10.0, 'the reference path', [vis['proc']])
+    np.testing.assert_allclose(points(with_path()[-1])[-5:], path, atol=1e-12)
+    # sent again only when it grew: closer than path_spacing to the last point, it does not
+    sent = len(with_path())
+    vis['pubs']['reference'].publish(fill_reference(make_reference(), 10**9 + 9,
+                                                    path[-1] + [0.001, 0.0, 0.0], [0, 0, 0],
+                                                    [0, 0, 0]))
+    count = len(vis['got']['markers'])
+    for _ in range(3):
+        send_state(vis, ROBOT.inverse_kinematics(P))
+    spin_until(ros_node, lambda: len(vis['got']['markers']) >= count + 20, 10.0,
+               '20 more marker arrays (0.7 s at 30 Hz)', [vis['proc']])
+    assert len(with_path()) == sent
 
 
 def test_angles_of_no_pose_and_non_finite_ones_are_dropped(ros_node, vis):

@@ -44,9 +44,9 @@ def parse_args(argv):
     parser.add_argument('--output', default='output/demo', help='output folder')
     parser.add_argument('--no-bag', action='store_true',
                         help='do not record the run as a rosbag2 bag (default: <output>/bag)')
-    parser.add_argument('--visualizer', action='store_true',
-                        help='also run the visualizer node (its markers go into the bag; it '
-                        'costs about 1 ms of CPU per simulated step)')
+    parser.add_argument('--no-visualizer', action='store_true',
+                        help='do not run the visualizer node (by default its markers go into '
+                        'the bag; it costs about 0.5 ms of CPU per simulated step)')
     parser.add_argument('--ros2-control', action='store_true',
                         help='command over the ros2_control topics: Float64MultiArray on '
                         '/effort_controller/commands and /joint_states (docs/ros2_control.md)')
@@ -84,15 +84,15 @@ def command_interface(args, robot):
 
 def node_specs(args, config, robot_path, task_path, start, steps, interface):
     """The processes of the demo; unless --no-bag, the bag recorder first (it records
-    <output>/bag, docs/bags.md) and the plant waits for its subscriptions too; with
-    --visualizer, the visualizer node, whose markers the bag then holds (open it in Foxglove
-    with config/foxglove/redelta.json to see the robot move)."""
+    <output>/bag, docs/bags.md) and the plant waits for its subscriptions too; unless
+    --no-visualizer, the visualizer node, whose markers the bag then holds (open it in
+    Foxglove with config/foxglove/redelta.json to see the robot move)."""
     specs = chain_specs(config, str(robot_path), str(task_path), args.cycles, args.method,
                         args.weighting, args.payload, fail_actuator=args.fail_actuator,
                         fail_time=args.fail_time, start=start, max_steps=steps,
                         plant_engine=args.plant_engine, command_interface=interface.kind,
                         controller_joints=interface.joints)
-    if args.visualizer:
+    if not args.no_visualizer:
         specs.append(NodeSpec('visualizer', config / 'nodes' / 'visualizer.yaml',
                               {'robot': str(robot_path), 'lockstep': True,
                                'use_sim_time': True, **interface_overrides(interface)}))

@@ -8,7 +8,10 @@ Hz of wall time, a ``visualization_msgs/MarkerArray`` on ``markers`` in the base
   red at the limit) and dark grey for an actuator the distributor reports disabled (its
   ``/diagnostics``);
 - ``rods``: both rods of every parallelogram; ``platform``: its triangle fan;
-- ``reference``: the last ``path_points`` reference positions as a line strip;
+- ``reference``: the last ``path_points`` reference positions at least ``path_spacing``
+  apart, as a line strip, sent when it grew and at most every ``path_period`` s (markers
+  stay shown until replaced, and building thousands of points 30 times a second cost more
+  than everything else the node does);
 - with ``capability``: the force zonotope at the current pose as a triangle list, scaled
   ``capability_scale`` m per N around the platform; ``wrench``: the commanded platform
   wrench J^T tau as an arrow, ``wrench_scale`` m per N.
@@ -18,6 +21,7 @@ dropped with a throttled warning and a diagnostic.
 """
 
 import re
+import time
 from collections import deque
 
 import numpy as np
@@ -59,6 +63,10 @@ def parameter_specs():
         Spec('wrench_scale', 0.0002, 'wrench arrow drawn at this many m per N', (1e-7, 1.0)),
         Spec('path_points', 2000, 'reference positions kept for the path', (0, 100000),
              read_only=True),
+        Spec('path_spacing', 0.002, 'a reference position joins the path when it is this far '
+             '(m) from the last one that did', (0.0, 1.0), read_only=True),
+        Spec('path_period', 0.5, 'the path marker is sent at most this often (s, wall '
+             'clock), and only when it grew', (0.0, 3600.0)),
         Spec('max_loop_residual', 0.001, 'joint_states whose angles close the arm loops worse '
              'than this (RMS, m) are dropped: no platform pose has them', (1e-9, 1.0)),
         *interface_specs(),
@@ -108,6 +116,8 @@ class VisualizerNode(ControlNode):
         self.disabled = set()
         self.path = deque(maxlen=max(prm['path_points'], 1))
         self.path_enabled = prm['path_points'] > 0
+        self.path_grew = False
+        self.path_sent = -np.inf        # steady s
         self.published = 0
         self.create_timer(1.0 / prm['rate'], self._publish, clock=STEADY)
         self.create_timer(0.5, self._report, clock=STEADY)
@@ -135,8 +145,10 @@ class VisualizerNode(ControlNode):
         except MessageError as exc:
             self.drops.drop('reference', str(exc))
             return
-        if self.path_enabled:
+        if self.path_enabled and (not self.path or np.linalg.norm(p - self.path[-1])
+                                  >= self.params['path_spacing']):
             self.path.append(np.asarray(p, dtype=float))
+            self.path_grew = True
 
     def _on_diagnostics(self, msg):
         for status in msg.status:
@@ -157,8 +169,9 @@ class VisualizerNode(ControlNode):
         marker.pose.orientation.w = 1.0
         return marker
 
-    def markers(self, stamp, position, q):
-        """The MarkerArray at platform ``position`` (3,) m and joint angles ``q`` (n,)."""
+    def markers(self, stamp, position, q, with_path=True):
+        """The MarkerArray at platform ``position`` (3,) m and joint angles ``q`` (n,);
+        ``with_path``: with the reference path."""
         robot = self.robot
         link = linkage(robot, position, q)
         ratio = robot.torque_ratio(self.torque)
@@ -188,7 +201,7 @@ class VisualizerNode(ControlNode):
         platform.points = _points([[position, corners[i], corners[(i + 1) % robot.n]]
                                    for i in range(robot.n)])
         out.append(platform)
-        if self.path_enabled and len(self.path) > 1:
+        if with_path and self.path_enabled and len(self.path) > 1:
             path = self._marker(stamp, 'reference', Marker.LINE_STRIP, (0.003, 0.0, 0.0),
                                 (0.1, 0.3, 1.0, 1.0))
             path.points = _points(np.array(self.path))
@@ -215,8 +228,12 @@ class VisualizerNode(ControlNode):
         reason = loop_residual_problem(float(fk.rms_residual), self.params['max_loop_residual'],
                                        bool(np.all(np.isfinite(fk.position))))
         if reason is None:
+            now = time.monotonic()
+            with_path = self.path_grew and now - self.path_sent >= self.params['path_period']
             try:
-                array, link = self.markers(stamp, fk.position, q)
+                array, link = self.markers(stamp, fk.position, q, with_path)
+                if with_path:
+                    self.path_grew, self.path_sent = False, now
             except (UnreachableError, ValueError, np.linalg.LinAlgError) as exc:
                 reason = f'no markers for this pose: {exc}'
         if reason is not None:

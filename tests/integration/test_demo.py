@@ -1,0 +1,43 @@
+"""``make demo`` as a user runs it (the installed redelta_bringup demo), here over the
+ros2_control topics with the controller's joints in another order than the robot YAML's:
+it tracks as the default demo does and its bag holds the controller's topics and the
+visualizer's markers (docs/ros2_control.md, docs/bags.md)."""
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+from conftest import REPO
+
+
+def test_demo_over_ros2_control_records_the_controller_topics_and_the_markers(tmp_path):
+    from rosbags.highlevel import AnyReader
+    from redelta_bringup.chain import isolate_ros_environment
+    out = tmp_path / 'demo'
+    joints = ['arm_4_joint', 'arm_2_joint', 'arm_3_joint', 'arm_1_joint']
+    result = subprocess.run(
+        [sys.executable, '-m', 'redelta_bringup.demo', '--cycles', '1', '--output', str(out),
+         '--ros2-control', '--controller-joints', *joints], cwd=REPO, capture_output=True,
+        text=True, timeout=300, env=isolate_ros_environment(dict(os.environ)))
+    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+    assert 'over ros2_control (/effort_controller/commands' in result.stdout
+    report = json.loads((out / 'report.json').read_text())
+    assert report['command_interface'] == 'ros2_control'
+    assert report['tracking_error_max_mm'] < 0.1, report['tracking_error_max_mm']
+    assert report['torque_within_limits']
+    with AnyReader([out / 'bag']) as bag:
+        counts = {c.topic: c.msgcount for c in bag.connections}
+        types = {c.topic: c.msgtype for c in bag.connections}
+        first = next(bag.messages([c for c in bag.connections
+                                   if c.topic == '/joint_states']))
+        names = list(bag.deserialize(first[2], first[0].msgtype).name)
+    steps = report['steps']
+    assert counts['/effort_controller/commands'] >= steps
+    assert types['/effort_controller/commands'] == 'std_msgs/msg/Float64MultiArray'
+    assert counts['/joint_states'] >= steps and names == joints
+    assert 'joint_command' not in ' '.join(counts)
+    assert counts['/delta/markers'] > 0
+    assert types['/delta/markers'] == 'visualization_msgs/msg/MarkerArray'
+    assert np.isfinite(report['real_time_factor'])
