@@ -53,7 +53,7 @@ bench: setup
 
 # Regenerate the parameter tables of docs/nodes.md from the nodes' specs
 docs: setup
-	$(ENV) python -m redelta_nodes.parameter_docs docs/nodes.md
+	$(ENV) python -m redelta_nodes.parameter_docs docs/nodes.md docs/bags.md
 
 lint: setup
 	$(VENV)/bin/flake8 --max-line-length 99 $(WS)/src tests bench

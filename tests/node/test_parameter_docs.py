@@ -1,4 +1,5 @@
-"""docs/nodes.md's parameter tables are those the code's specs generate (fails when stale)."""
+"""The parameter tables of docs/nodes.md and docs/bags.md are those the code's specs generate
+(fails when stale)."""
 
 import importlib
 
@@ -9,13 +10,16 @@ from redelta_nodes import parameter_docs
 DOC = REPO / 'docs' / 'nodes.md'
 
 
-def test_the_document_holds_a_fresh_table_for_every_node():
-    text = DOC.read_text()
-    assert parameter_docs.blocks(text) == list(parameter_docs.NODES)
-    assert parameter_docs.render(text) == text, (
-        'docs/nodes.md: parameter tables out of date; run '
-        'python -m redelta_nodes.parameter_docs docs/nodes.md (make docs)')
-    assert parameter_docs.main([str(DOC), '--check']) == 0
+def test_the_documents_hold_a_fresh_table_for_every_node():
+    found = []
+    for name, nodes in parameter_docs.DOCUMENTS.items():
+        text = (REPO / name).read_text()
+        assert parameter_docs.blocks(text) == list(nodes), name
+        assert parameter_docs.render(text) == text, (
+            f'{name}: parameter tables out of date; run make docs')
+        assert parameter_docs.main([str(REPO / name), '--check']) == 0
+        found += nodes
+    assert found == list(parameter_docs.NODES)
 
 
 def test_a_changed_default_makes_the_table_stale(monkeypatch, tmp_path, capsys):

@@ -14,10 +14,12 @@ CHOSEN_BY_THE_FILE = {'robot', 'task', 'use_sim_time'}
 
 
 @pytest.mark.parametrize('node', ['distributor', 'kinematics', 'plant', 'trajectory',
-                                  'visualizer'])
+                                  'visualizer', 'recorder', 'replay'])
 def test_the_parameter_file_holds_the_code_defaults(node):
     specs = importlib.import_module(f'redelta_nodes.{node}_node').parameter_specs()
-    defaults = {spec.name: spec.default for spec in specs}
+    # an array that may be empty defaults to the empty list (None in the spec)
+    defaults = {spec.name: [] if spec.kind and spec.default is None else spec.default
+                for spec in specs}
     values = yaml.safe_load((NODES / f'{node}.yaml').read_text())['/**']['ros__parameters']
     unknown = set(values) - set(defaults) - {'use_sim_time'}
     assert not unknown, f'{node}.yaml sets undeclared parameters {sorted(unknown)}'

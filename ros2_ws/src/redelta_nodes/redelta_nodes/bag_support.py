@@ -9,19 +9,8 @@ import importlib
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
                        ReliabilityPolicy)
 from rclpy.duration import Duration
-from rclpy.exceptions import ParameterUninitializedException
 
 from redelta_core.bags import make_qos
-
-
-def parameter_value(node, name):
-    """Value of a declared parameter.  An empty list in a parameter file (``topics: []``) has no
-    type, so rclpy leaves the parameter uninitialised: that reads as the empty list."""
-    try:
-        value = node.get_parameter(name).value
-    except ParameterUninitializedException:
-        return []
-    return [] if value is None else value
 
 
 class UnknownTypeError(LookupError):

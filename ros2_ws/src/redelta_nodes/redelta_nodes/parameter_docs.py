@@ -1,12 +1,13 @@
-"""The parameter tables of docs/nodes.md, generated from the nodes' parameter specs.
+"""The parameter tables of docs/nodes.md and docs/bags.md, generated from the nodes'
+parameter specs.
 
 Each node's table sits between ``<!-- parameters: NODE -->`` and ``<!-- /parameters -->`` in
-the document; this module renders it from ``parameter_specs()`` of the node's module (the
+a document; this module renders it from ``parameter_specs()`` of the node's module (the
 single source of every name, default, range, description and whether it may change at run
-time), so the document cannot drift from the code::
+time), so the documents cannot drift from the code::
 
-    python -m redelta_nodes.parameter_docs docs/nodes.md            # rewrite the tables
-    python -m redelta_nodes.parameter_docs docs/nodes.md --check    # exit 1 if stale
+    python -m redelta_nodes.parameter_docs docs/nodes.md docs/bags.md           # rewrite
+    python -m redelta_nodes.parameter_docs docs/nodes.md docs/bags.md --check   # exit 1 if stale
 """
 
 import argparse
@@ -16,8 +17,10 @@ import sys
 from pathlib import Path
 from typing import List
 
-#: The nodes whose parameters are ParameterSet specs, in the document's order.
-NODES = ('trajectory', 'kinematics', 'distributor', 'plant', 'visualizer')
+#: The nodes whose parameters are ParameterSet specs, in the documents' order.
+NODES = ('trajectory', 'kinematics', 'distributor', 'plant', 'visualizer', 'recorder', 'replay')
+#: Where their tables are.
+DOCUMENTS = {'docs/nodes.md': NODES[:5], 'docs/bags.md': NODES[5:]}
 _BLOCK = re.compile(r'(<!-- parameters: (\w+) -->\n)(.*?)(<!-- /parameters -->)', re.S)
 
 
@@ -42,7 +45,8 @@ def parameter_table(node: str) -> str:
         bounds = '' if spec.range is None else f'{_cell(spec.range[0])} .. {_cell(spec.range[1])}'
         changes = 'at start' if spec.read_only else 'at run time'
         text = ' '.join(spec.description.split()).replace('|', '\\|')
-        lines.append(f'| `{spec.name}` | {_cell(spec.default)} | {bounds} | {changes} | '
+        default = [] if spec.kind and spec.default is None else spec.default
+        lines.append(f'| `{spec.name}` | {_cell(default)} | {bounds} | {changes} | '
                      f'{text} |')
     return '\n'.join(lines) + '\n'
 
@@ -59,24 +63,25 @@ def blocks(text: str) -> List[str]:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument('document', help='the markdown file holding the blocks')
+    parser.add_argument('documents', nargs='+', help='the markdown files holding the blocks')
     parser.add_argument('--check', action='store_true',
                         help='exit 1 (naming the stale tables) instead of rewriting')
     args = parser.parse_args(argv)
-    path = Path(args.document)
-    text = path.read_text()
-    fresh = render(text)
-    if args.check:
-        stale = [node for node, old, new in zip(blocks(text), _BLOCK.findall(text),
-                                                _BLOCK.findall(fresh)) if old != new]
-        if stale:
-            print(f'{path}: parameter tables out of date: {", ".join(stale)} (run python -m '
-                  f'redelta_nodes.parameter_docs {path})', file=sys.stderr)
-            return 1
-        return 0
-    path.write_text(fresh)
-    print(f'wrote the parameter tables of {", ".join(blocks(fresh))} into {path}')
-    return 0
+    status = 0
+    for path in map(Path, args.documents):
+        text = path.read_text()
+        fresh = render(text)
+        if args.check:
+            stale = [node for node, old, new in zip(blocks(text), _BLOCK.findall(text),
+                                                    _BLOCK.findall(fresh)) if old != new]
+            if stale:
+                print(f'{path}: parameter tables out of date: {", ".join(stale)} (run python '
+                      f'-m redelta_nodes.parameter_docs {path})', file=sys.stderr)
+                status = 1
+            continue
+        path.write_text(fresh)
+        print(f'wrote the parameter tables of {", ".join(blocks(fresh))} into {path}')
+    return status
 
 
 if __name__ == '__main__':

@@ -43,7 +43,7 @@ ARRAY_KINDS = {'int_array': int, 'string_array': str}
 
 def _descriptor(spec):
     d = ParameterDescriptor(description=spec.description, read_only=spec.read_only)
-    if spec.kind in ARRAY_KINDS:
+    if spec.kind in ARRAY_KINDS and not spec.default:
         d.dynamic_typing = True   # an empty list has no type in YAML or on the command line
     elif spec.range is not None:
         lo, hi = spec.range
@@ -101,7 +101,7 @@ class ParameterSet:
         self.values = {}
         self.on_change = on_change
         for spec in specs:
-            default = None if spec.kind in ARRAY_KINDS else spec.default
+            default = None if spec.kind in ARRAY_KINDS and not spec.default else spec.default
             try:
                 raw = node.declare_parameter(spec.name, default, _descriptor(spec)).value
             except (ParameterException, TypeError, ValueError) as exc:

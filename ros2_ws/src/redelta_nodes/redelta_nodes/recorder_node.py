@@ -30,19 +30,17 @@ from collections import deque
 import time
 
 import rclpy
-from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 from rclpy.exceptions import ParameterException
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.executors import SingleThreadedExecutor
-from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from redelta_core.bags import STORAGES, BagError, BagWriter
-from redelta_nodes.bag_support import (UnknownTypeError, bag_qos, message_class,
-                                       parameter_value)
+from redelta_nodes.bag_support import UnknownTypeError, bag_qos, message_class
 from redelta_nodes.common import init_ros
 from redelta_nodes.node_base import ControlNode
+from redelta_nodes.parameters import ParameterSet, Spec, StartupError, one_of
 
 EXIT_BAD_INPUT = 2
 CLOCK_TOPIC = '/clock'
@@ -52,10 +50,6 @@ DRAIN_BATCH = 100             # messages taken per callback beyond the one hande
 # runs with four busy processes on the machine (tests/node/test_recorder.py), 1 s in none.
 SETTLE_NS = 1_000_000_000
 CLOCK_HISTORY = 10000         # /clock samples kept for stamping (10 s at 1 kHz)
-
-
-class ParameterError(ValueError):
-    pass
 
 
 def _clock_ns(data):
@@ -73,6 +67,43 @@ def _clock_ns(data):
     return sec * 1_000_000_000 + nanosec
 
 
+def _required(value):
+    return None if value else 'required (the bag directory to create)'
+
+
+def parameter_specs():
+    """The recorder's parameters (all read-only: set at start)."""
+    return [
+        Spec('output', '', 'bag directory to create (must not exist)', read_only=True,
+             check=_required),
+        Spec('storage', 'mcap', 'storage plugin: mcap | sqlite3', read_only=True,
+             check=one_of(*sorted(STORAGES))),
+        Spec('topics', None, 'topics to record (relative names resolve in the node '
+             'namespace); empty: discover every topic of scope', read_only=True,
+             kind='string_array'),
+        Spec('scope', 'namespace', 'with topics empty: namespace (topics under the node '
+             'namespace) | all (every topic of the graph)', read_only=True,
+             check=one_of('namespace', 'all')),
+        Spec('include_topics', ['/clock', '/diagnostics'], 'recorded in addition, when they '
+             'exist', read_only=True, kind='string_array'),
+        Spec('exclude_topics', ['/rosout', '/parameter_events'], 'never recorded',
+             read_only=True, kind='string_array'),
+        Spec('queue_depth', 1000, 'subscription history depth (keep last)', (1, 10**7),
+             read_only=True),
+        Spec('split_size', 0, 'start a new part after this many bytes of messages; 0 = off',
+             (0, 2**62), read_only=True),
+        Spec('split_duration', 0.0, 'start a new part after this many seconds; 0 = off',
+             (0.0, 1e9), read_only=True),
+        Spec('sim_stamp', 'source', 'use_sim_time: stamp with the /clock in effect when the '
+             'message was sent (source) or received (reception)', read_only=True,
+             check=one_of('source', 'reception')),
+        Spec('flush_period', 0.5, 'flush to disk every this many seconds (wall)',
+             (0.001, 3600.0), read_only=True),
+        Spec('discovery_period', 0.5, 're-check the graph for new topics every this many '
+             'seconds (wall)', (0.001, 3600.0), read_only=True),
+    ]
+
+
 class RecorderNode(ControlNode):
     """Raw-subscribing bag recorder (see module docstring)."""
 
@@ -80,11 +111,7 @@ class RecorderNode(ControlNode):
         # No parameter services: fewer entities in every executor wake-up (all parameters are
         # read-only anyway).
         super().__init__('recorder', namespace='delta', start_parameter_services=False)
-        self._declare()
-        p = {name: parameter_value(self, name) for name in (
-            'output', 'storage', 'topics', 'scope', 'include_topics', 'exclude_topics',
-            'queue_depth', 'split_size', 'split_duration', 'flush_period', 'discovery_period',
-            'sim_stamp')}
+        p = dict(ParameterSet(self, parameter_specs()).values)
         self._check(p)
         self.params = p
         self.use_sim_time = bool(self.get_parameter('use_sim_time').value)
@@ -119,54 +146,8 @@ class RecorderNode(ControlNode):
             f'recording to {p["output"]} ({p["storage"]}); topics: '
             f'{", ".join(p["topics"]) if p["topics"] else "all of scope " + p["scope"]}')
 
-    # -- parameters ---------------------------------------------------------------------------
-    def _declare(self):
-        def declare(name, value, description, ptype):
-            # An empty list has no type for rclpy: declare it typed and uninitialised
-            # (parameter_value reads that as []).
-            value = Parameter.Type.STRING_ARRAY if value == [] else value
-            self.declare_parameter(name, value, ParameterDescriptor(
-                description=description, type=ptype, read_only=True))
-        S, SA = ParameterType.PARAMETER_STRING, ParameterType.PARAMETER_STRING_ARRAY
-        I, D = ParameterType.PARAMETER_INTEGER, ParameterType.PARAMETER_DOUBLE
-        declare('output', '', 'bag directory to create (must not exist)', S)
-        declare('storage', 'mcap', 'storage plugin: mcap | sqlite3', S)
-        declare('topics', [], 'topics to record (relative names resolve in the node namespace);'
-                              ' empty: discover every topic of scope', SA)
-        declare('scope', 'namespace', 'with topics empty: namespace (topics under the node '
-                                      'namespace) | all (every topic of the graph)', S)
-        declare('include_topics', ['/clock', '/diagnostics'],
-                'recorded in addition, when they exist', SA)
-        declare('exclude_topics', ['/rosout', '/parameter_events'], 'never recorded', SA)
-        declare('queue_depth', 1000, 'subscription history depth (keep last), >= 1', I)
-        declare('split_size', 0, 'start a new part after this many bytes of messages; 0 = off',
-                I)
-        declare('split_duration', 0.0, 'start a new part after this many seconds; 0 = off', D)
-        declare('sim_stamp', 'source', 'use_sim_time: stamp with the /clock in effect when '
-                                       'the message was sent (source) or received (reception)',
-                S)
-        declare('flush_period', 0.5, 'flush to disk every this many seconds (wall), > 0', D)
-        declare('discovery_period', 0.5, 're-check the graph for new topics every this many '
-                                         'seconds (wall), > 0', D)
-
     def _check(self, p):
-        if not p['output']:
-            raise ParameterError('parameter output: required (the bag directory to create)')
-        if p['storage'] not in STORAGES:
-            raise ParameterError(f'parameter storage: {p["storage"]!r} is not one of '
-                                 f'{sorted(STORAGES)}')
-        if p['scope'] not in ('namespace', 'all'):
-            raise ParameterError(f'parameter scope: {p["scope"]!r} is not namespace or all')
-        if p['sim_stamp'] not in ('source', 'reception'):
-            raise ParameterError(f'parameter sim_stamp: {p["sim_stamp"]!r} is not source or '
-                                 'reception')
-        if p['queue_depth'] < 1:
-            raise ParameterError(f'parameter queue_depth: must be >= 1, got {p["queue_depth"]}')
-        if p['split_size'] < 0 or not p['split_duration'] >= 0:
-            raise ParameterError('parameters split_size / split_duration: must be >= 0')
-        for name in ('flush_period', 'discovery_period'):
-            if not p[name] > 0:
-                raise ParameterError(f'parameter {name}: must be > 0, got {p[name]}')
+        """Resolve the topic names (the specs checked the rest)."""
         p['topics'] = [self.resolve_topic_name(t) for t in p['topics'] if t]
         p['include_topics'] = [self.resolve_topic_name(t) for t in p['include_topics'] if t]
         p['exclude_topics'] = {self.resolve_topic_name(t) for t in p['exclude_topics'] if t}
@@ -366,7 +347,7 @@ def main(args=None):
     try:
         try:
             node = RecorderNode()
-        except (ParameterError, BagError, ParameterException) as exc:
+        except (StartupError, BagError, ParameterException) as exc:
             print(f'recorder: error: {exc}', file=sys.stderr)
             return EXIT_BAD_INPUT
         executor = SingleThreadedExecutor()

@@ -28,19 +28,17 @@ import threading
 import time
 
 import rclpy
-from rcl_interfaces.msg import ParameterDescriptor, ParameterType
 from rclpy.clock import Clock as RosClock, ClockType
 from rclpy.duration import Duration
 from rclpy.exceptions import ParameterException
 from rclpy.executors import SingleThreadedExecutor
-from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from redelta_core.bags import BagError, BagReader, playback_schedule, released_until
-from redelta_nodes.bag_support import (UnknownTypeError, message_class, parameter_value,
-                                       replay_qos)
+from redelta_nodes.bag_support import UnknownTypeError, message_class, replay_qos
 from redelta_nodes.common import init_ros
 from redelta_nodes.node_base import ControlNode
+from redelta_nodes.parameters import ParameterSet, Spec, StartupError, one_of
 
 EXIT_BAD_INPUT = 2
 CLOCK_TOPIC = '/clock'
@@ -61,29 +59,38 @@ def parse_remap(pairs):
     return table
 
 
+def parameter_specs():
+    """The replay node's parameters (all read-only: set at start)."""
+    return [
+        Spec('bag', '', 'bag to replay (rosbag2 directory)', read_only=True,
+             check=lambda v: None if v else 'required (path of the bag to replay)'),
+        Spec('rate', 1.0, 'playback speed factor (2.0: twice as fast)', (1e-6, 1e6),
+             read_only=True),
+        Spec('start_offset', 0.0, 'skip this many seconds from the bag start', (0.0, 1e9),
+             read_only=True),
+        Spec('loop', False, 'start over after the last message', read_only=True),
+        Spec('topics', None, 'topics to replay (bag names); empty: all', read_only=True,
+             kind='string_array'),
+        Spec('remap', None, "renames, 'from:=to' (bag name to published name)",
+             read_only=True, kind='string_array'),
+        Spec('queue_depth', 1000, 'publisher history depth', (1, 10**7), read_only=True),
+        Spec('wait_for_subscribers', 0, 'start only when every replayed topic has this many '
+             'subscribers', (0, 1000), read_only=True),
+        Spec('sim_time_origin', 'first_clock', 'sim time: first_clock | bag', read_only=True,
+             check=one_of('first_clock', 'bag')),
+        Spec('exit_at_end', True, 'exit once everything was published (no loop)',
+             read_only=True),
+    ]
+
+
 class ReplayNode(ControlNode):
     """Bag replay (see module docstring)."""
 
     def __init__(self):
         super().__init__('replay', namespace='delta')
-        self._declare()
-        p = {name: parameter_value(self, name) for name in (
-            'bag', 'rate', 'start_offset', 'loop', 'topics', 'remap', 'queue_depth',
-            'wait_for_subscribers', 'sim_time_origin', 'exit_at_end')}
+        p = dict(ParameterSet(self, parameter_specs()).values)
         self.params = p
         self.use_sim_time = bool(self.get_parameter('use_sim_time').value)
-        if not p['bag']:
-            raise ReplayError('parameter bag: required (path of the bag to replay)')
-        if not p['rate'] > 0:
-            raise ReplayError(f'parameter rate: must be > 0, got {p["rate"]}')
-        if not p['start_offset'] >= 0:
-            raise ReplayError(f'parameter start_offset: must be >= 0 s, got '
-                              f'{p["start_offset"]}')
-        if p['queue_depth'] < 1 or p['wait_for_subscribers'] < 0:
-            raise ReplayError('parameters queue_depth >= 1 and wait_for_subscribers >= 0')
-        if p['sim_time_origin'] not in ('first_clock', 'bag'):
-            raise ReplayError(f'parameter sim_time_origin: {p["sim_time_origin"]!r} is not '
-                              'first_clock or bag')
         remap = parse_remap(p['remap'])
 
         reader = BagReader(p['bag'])       # BagError names the file and the problem
@@ -135,32 +142,6 @@ class ReplayNode(ControlNode):
             # wall-clock timer: the node clock stands still until /clock arrives
             self.create_timer(0.05, self._sim_poll,
                               clock=RosClock(clock_type=ClockType.STEADY_TIME))
-
-    def _declare(self):
-        def declare(name, value, description, ptype):
-            # An empty list has no type for rclpy: declare it typed and uninitialised
-            # (parameter_value reads that as []).
-            value = Parameter.Type.STRING_ARRAY if value == [] else value
-            self.declare_parameter(name, value, ParameterDescriptor(
-                description=description, type=ptype, read_only=True))
-        T = ParameterType
-        declare('bag', '', 'bag to replay (rosbag2 directory)', T.PARAMETER_STRING)
-        declare('rate', 1.0, 'playback speed factor, > 0 (2.0: twice as fast)',
-                T.PARAMETER_DOUBLE)
-        declare('start_offset', 0.0, 'skip this many seconds from the bag start, >= 0',
-                T.PARAMETER_DOUBLE)
-        declare('loop', False, 'start over after the last message', T.PARAMETER_BOOL)
-        declare('topics', [], 'topics to replay (bag names); empty: all',
-                T.PARAMETER_STRING_ARRAY)
-        declare('remap', [], "renames, 'from:=to' (bag name to published name)",
-                T.PARAMETER_STRING_ARRAY)
-        declare('queue_depth', 1000, 'publisher history depth, >= 1', T.PARAMETER_INTEGER)
-        declare('wait_for_subscribers', 0, 'start only when every replayed topic has this many '
-                                           'subscribers', T.PARAMETER_INTEGER)
-        declare('sim_time_origin', 'first_clock', 'sim time: first_clock | bag',
-                T.PARAMETER_STRING)
-        declare('exit_at_end', True, 'exit once everything was published (no loop)',
-                T.PARAMETER_BOOL)
 
     # -- common -------------------------------------------------------------------------------
     def subscribers_ready(self):
@@ -247,7 +228,7 @@ def main(args=None):
     try:
         try:
             node = ReplayNode()
-        except (ReplayError, BagError, ParameterException) as exc:
+        except (ReplayError, StartupError, BagError, ParameterException) as exc:
             print(f'replay: error: {exc}', file=sys.stderr)
             return EXIT_BAD_INPUT
         stop.on_stop.append(node.stop_event.set)   # ends a wall-clock playback wait at once
