@@ -56,7 +56,7 @@ docs: setup
 	$(ENV) python -m redelta_nodes.parameter_docs docs/nodes.md docs/bags.md
 
 lint: setup
-	$(VENV)/bin/flake8 --max-line-length 99 $(WS)/src tests bench
+	$(VENV)/bin/flake8 --max-line-length 99 $(WS)/src tests bench examples
 
 clean:
 	rm -rf $(WS)/build $(WS)/install $(WS)/log
