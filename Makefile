@@ -32,7 +32,7 @@ $(BUILD_STAMP): $(VENV_STAMP) $(WS_SOURCES)
 	@touch $@
 
 test: setup
-	$(ENV) python -m pytest tests $(PYTEST_ARGS)
+	$(ENV) python -m pytest tests $(WS)/src/*/test $(PYTEST_ARGS)
 
 test-core: setup
 	$(ENV) python -m pytest tests/core $(PYTEST_ARGS)

@@ -32,6 +32,7 @@ setup(
         config_files('ros2_control'),
     ],
     install_requires=['setuptools'],
+    tests_require=['pytest'],
     zip_safe=True,
     maintainer='redelta maintainers',
     maintainer_email='maintainers@redelta.dev',

@@ -1,0 +1,39 @@
+"""redelta_core as a package (colcon test): every module imports without rclpy (the core is
+pure numpy/scipy), the ``redelta`` console script is declared, and a shipped robot loads
+and closes its loops."""
+
+import importlib
+import pkgutil
+import subprocess
+import sys
+from pathlib import Path
+
+import redelta_core
+
+HERE = Path(__file__).resolve().parents[1]
+
+
+def test_no_module_imports_rclpy():
+    names = [m.name for m in pkgutil.walk_packages(redelta_core.__path__, 'redelta_core.')]
+    code = ('import importlib, sys\n'
+            f'for name in {names!r}:\n'
+            '    importlib.import_module(name)\n'
+            "print(sorted(m for m in sys.modules\n"
+            "             if m.split('.')[0] in ('rclpy', 'rcl_interfaces')))")
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                         check=True).stdout
+    assert len(names) > 10 and out.strip() == '[]', out
+
+
+def test_the_console_script_is_declared():
+    assert "'redelta = redelta_core.cli:main'" in (HERE / 'setup.py').read_text()
+    assert callable(importlib.import_module('redelta_core.cli').main)
+
+
+def test_a_shipped_robot_round_trips_ik_and_fk():
+    import numpy as np
+    from redelta_core import load_robot
+    robot = load_robot(HERE.parents[2] / 'config' / 'robots' / '3n.yaml')
+    p = np.array([0.03, -0.02, -0.8])
+    np.testing.assert_allclose(robot.forward_kinematics(robot.inverse_kinematics(p)), p,
+                               atol=1e-10)
