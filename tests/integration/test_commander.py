@@ -1,8 +1,11 @@
 """redelta_bringup.commander against the real-time chain (four node processes, no task: the
 trajectory holds until a goal): goals accepted and reached (the platform's own pose and the
 forward kinematics of joint_states agree), an unreachable goal refused with the node's
-reason, parameters set and refused, resume refused when nothing holds, and an actuator
-disabled by parameter with the platform still reaching a goal on the other three."""
+reason, waypoints with a dwell, a timeout, parameters set and refused, resume refused when
+nothing holds, an actuator disabled by parameter and a failure injected in the plant, with
+the platform still reaching its goals on the other three."""
+
+import time
 
 import numpy as np
 import pytest
@@ -27,33 +30,63 @@ def chain(tmp_path_factory):
                                                                for p in processes])
 
 
-def test_goals_parameters_and_status(chain):
-    from redelta_bringup.commander import DeltaCommander, GoalRejected
+def test_goals_tasks_parameters_and_status(chain):
+    from redelta_bringup.commander import DeltaCommander, TaskResult
     with DeltaCommander(robot=str(ROBOT)) as delta, DeltaCommander() as truth:
         delta.wait_until_ready(timeout=60.0)
-        np.testing.assert_allclose(truth.position(), START, atol=2e-3)
+        np.testing.assert_allclose(truth.platform_pose(), START, atol=2e-3)
         goal = START + [0.05, -0.03, -0.02]
-        delta.go_to(goal)
-        p = delta.wait_until_arrived(goal, tolerance=1e-3, timeout=30.0)
+        assert delta.go_to(goal, tolerance=1e-3)
+        assert delta.result() == TaskResult.RUNNING
+        while not delta.is_task_complete():
+            pass
+        assert delta.result() == TaskResult.REACHED, delta.result()
+        p = delta.result().position
         np.testing.assert_allclose(p, goal, atol=1e-3)
-        np.testing.assert_allclose(truth.position(), p, atol=1e-3)   # FK vs ground truth
-        with pytest.raises(GoalRejected, match='reach'):
-            delta.go_to([0.0, 0.0, -0.2])
+        np.testing.assert_allclose(truth.platform_pose(), p, atol=1e-3)   # FK vs truth
+        # the joint state (taken a few ms apart from the pose, while the platform settles)
+        state = truth.joint_states()
+        assert state['name'] == list(delta.robot.joint_names)
+        np.testing.assert_allclose(state['position'],
+                                   delta.robot.inverse_kinematics(truth.platform_pose()),
+                                   atol=2e-3)
+        # refused: the node's reason comes back in the result
+        assert not delta.go_to([0.0, 0.0, -0.2])
+        assert delta.result() == TaskResult.REJECTED and 'reach' in delta.result().reason
         with pytest.raises(RuntimeError, match='not holding'):
             delta.resume()
+        # waypoints with a dwell, then a timeout the motion cannot meet
+        route = [START + [0.03, 0.0, 0.0], START + [0.0, 0.03, -0.01]]
+        assert delta.follow(route, dwell=0.3)
+        started = time.monotonic()
+        reached = delta.wait_until_arrived()
+        assert time.monotonic() - started > 0.3
+        np.testing.assert_allclose(reached, route[-1], atol=1e-3)
+        assert delta.go_to(START, tolerance=1e-4, timeout=0.05)    # 34 mm in 50 ms: no
+        with pytest.raises(TimeoutError, match='not within'):
+            delta.wait_until_arrived()
+        assert delta.result() == TaskResult.TIMEOUT
         # parameters: refused with the node's reason, or set and read back
         with pytest.raises(ValueError, match='kp'):
             delta.set_parameters('distributor', kp=-1.0)
-        delta.set_parameters('distributor', disabled_actuators=[1])
-        assert delta.get_parameters('distributor', 'disabled_actuators', 'kp') == {
-            'disabled_actuators': [1], 'kp': REAL_TIME_OVERRIDES['distributor']['kp']}
+        delta.set_distribution('qp', 'capacity')
+        delta.disable_actuators([1])
+        assert delta.get_parameters('distributor', 'disabled_actuators', 'weighting') == {
+            'disabled_actuators': [1], 'weighting': 'capacity'}
         delta.spin_until(lambda: delta.status('distributor')['disabled_actuators'] == '[1]'
                          or None, 5.0, 'disabled actuator 1 reported')
         goal = START + [-0.04, 0.04, 0.01]
-        delta.go_to(goal)
-        delta.wait_until_arrived(goal, tolerance=1e-3, timeout=30.0)
-        plant = truth.status('plant')
-        assert float(plant['max_applied_ratio']) <= 1.0
+        assert delta.go_to(goal)
+        delta.wait_until_arrived()
+        # a motor failure in the plant: detected and redistributed by the distributor
+        delta.disable_actuators([])
+        delta.inject_failure(2)
+        assert delta.go_to(START + [0.04, 0.0, 0.0])
+        delta.wait_until_arrived()
+        delta.spin_until(lambda: '2' in delta.status('distributor')['detected_failures']
+                         or None, 10.0, 'failure of actuator 2 detected')
+        assert float(truth.diagnostics()['plant']['max_applied_ratio']) <= 1.0
+        delta.inject_failure()
     for process in chain:
         assert process.alive(), process.output()[-2000:]
 

@@ -1,24 +1,28 @@
 """A small Python API that drives a running redelta chain, as nav2_simple_commander does for
-Nav2: goals, waiting for arrival, the resume service, parameters and the nodes' status.
+Nav2: goals and waypoint tasks with their result, the nodes' status, the distribution, failed
+actuators and parameters.
 
-    from redelta_bringup.commander import DeltaCommander
+    from redelta_bringup.commander import DeltaCommander, TaskResult
 
-    with DeltaCommander() as delta:                   # namespace '/delta'
-        delta.wait_until_ready()
-        delta.go_to([0.05, 0.0, -0.80])               # GoalRejected if out of reach
-        p = delta.wait_until_arrived(tolerance=1e-3)  # platform position, m
-        delta.set_parameters('distributor', disabled_actuators=[1])
-        print(delta.status('distributor')['disabled_actuators'])
+    delta = DeltaCommander()                              # namespace '/delta'
+    delta.wait_until_ready()
+    if delta.go_to([0.05, 0.0, -0.80]):                   # False: refused (see result())
+        while not delta.is_task_complete():
+            print(delta.platform_pose())
+    print(delta.result())                                 # REACHED / REJECTED / TIMEOUT
+    delta.follow([[0.05, 0.0, -0.8], [-0.05, 0.0, -0.8]], dwell=0.5)
+    delta.set_distribution('qp', 'capacity')
+    delta.disable_actuators([1])                          # the distributor redistributes
+    delta.shutdown()
 
 Everything goes over the nodes' own interfaces (docs/nodes.md): a goal is a
 geometry_msgs/PointStamped on ``goal`` (frame ``base``), acceptance and arrival are read from
 the trajectory's /diagnostics status (``goals_accepted``, ``goals_rejected``,
-``last_rejection``, ``finished``, ``holding``), the position from ``platform_pose`` (the
-simulated plant's ground truth) or, with ``robot`` given, from the forward kinematics of
-``joint_states`` (a real robot).  The commander has its own ROS context, node and executor,
-and spins only inside its calls, so it works from a script, a notebook or a test that runs
-other rclpy nodes.  Every wait has a timeout and raises TimeoutError naming what it waited
-for.
+``last_rejection``, ``finished``), the position from ``platform_pose`` (the simulated plant's
+ground truth) or, with ``robot`` given, from the forward kinematics of ``joint_states`` (a
+real robot).  The commander has its own ROS context, node and executor, and spins only inside
+its calls, so it works from a script, a notebook or a test that runs other rclpy nodes.  Every
+wait has a timeout and raises TimeoutError naming what it waited for.
 """
 
 import time
@@ -32,6 +36,25 @@ NODES = ('trajectory', 'kinematics', 'distributor', 'plant')
 
 class GoalRejected(RuntimeError):
     """The trajectory node refused the goal; the message is its reason."""
+
+
+class TaskResult:
+    """How a task ended: ``status`` one of REACHED, REJECTED, TIMEOUT (or RUNNING while it
+    goes on), ``reason`` the trajectory's words for a rejection, ``position`` (3,) m where
+    the platform was at the end."""
+
+    RUNNING, REACHED, REJECTED, TIMEOUT = 'running', 'reached', 'rejected', 'timeout'
+
+    def __init__(self, status, reason='', position=None):
+        self.status, self.reason, self.position = status, reason, position
+
+    def __eq__(self, other):
+        return self.status == (other.status if isinstance(other, TaskResult) else other)
+
+    def __repr__(self):
+        where = '' if self.position is None else f' at {np.round(self.position, 4).tolist()} m'
+        why = f': {self.reason}' if self.reason else ''
+        return f'TaskResult({self.status}{why}{where})'
 
 
 class DeltaCommander:
@@ -72,6 +95,8 @@ class DeltaCommander:
         if self.robot is not None:
             self.node.create_subscription(JointState, state_topic, self._on_state, latest)
         self._clients = {}
+        self._task = None           # the waypoints to go, tolerance, dwell, deadline, ...
+        self._result = TaskResult(TaskResult.REACHED)
 
     # ------------------------------------------------------------------ lifetime
     def destroy(self):
@@ -85,6 +110,10 @@ class DeltaCommander:
         return self
 
     def __exit__(self, *exc):
+        self.destroy()
+
+    def shutdown(self):
+        """The same as :meth:`destroy` (nav2_simple_commander's name)."""
         self.destroy()
 
     # ------------------------------------------------------------------ inputs
@@ -144,14 +173,115 @@ class DeltaCommander:
         self._pose = None
         return self.spin_until(lambda: self._pose, timeout, 'platform_pose').copy()
 
+    def platform_pose(self, timeout: float = 5.0) -> np.ndarray:
+        """The platform position (3,) m (:meth:`position`)."""
+        return self.position(timeout)
+
+    def joint_states(self, timeout: float = 5.0):
+        """The newest joint state as {'name', 'position', 'velocity', 'effort'} (lists,
+        rad, rad/s, N m), from a sample that arrives after the call."""
+        from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+        from sensor_msgs.msg import JointState
+        if not hasattr(self, '_state_sub'):
+            if self.robot is None:
+                self._state_sub = self.node.create_subscription(
+                    JointState, 'joint_states', self._on_state,
+                    QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                               reliability=ReliabilityPolicy.RELIABLE))
+            else:
+                self._state_sub = None      # subscribed at construction
+        self._state = None
+        msg = self.spin_until(lambda: self._state, timeout, 'joint_states')
+        return {'name': list(msg.name), 'position': list(msg.position),
+                'velocity': list(msg.velocity), 'effort': list(msg.effort)}
+
+    def diagnostics(self) -> Dict[str, dict]:
+        """{node: newest /diagnostics values} of every node heard so far (spins once)."""
+        self.executor.spin_once(timeout_sec=0.0)
+        return {name: dict(entry['values']) for name, entry in self.statuses.items()}
+
     # ------------------------------------------------------------------ goals
-    def go_to(self, point: Sequence[float], timeout: float = 10.0):
-        """Send ``point`` (3,) m, base frame, as a goal, and wait for the trajectory's
-        answer: returns once it is accepted; GoalRejected with the node's reason if not."""
-        from geometry_msgs.msg import PointStamped
+    def go_to(self, point: Sequence[float], tolerance: float = 1e-3,
+              timeout: float = 30.0) -> bool:
+        """Send ``point`` (3,) m, base frame, as a goal and wait for the trajectory's answer:
+        True once accepted (then :meth:`is_task_complete` until the platform is within
+        ``tolerance`` m of it, at most ``timeout`` s), False if refused (:meth:`result`
+        holds the node's reason)."""
+        self._task = None
+        point = self._checked(point)
+        accepted, reason = self._send_goal(point)
+        if not accepted:
+            self._result = TaskResult(TaskResult.REJECTED, reason)
+            return False
+        self._task = {'waypoints': [], 'target': point, 'tolerance': tolerance,
+                      'dwell': 0.0, 'deadline': time.monotonic() + timeout,
+                      'timeout': timeout, 'arrived_at': None}
+        self._result = TaskResult(TaskResult.RUNNING)
+        return True
+
+    def follow(self, waypoints: Sequence[Sequence[float]], dwell: float = 0.0,
+               tolerance: float = 1e-3, timeout: float = 30.0) -> bool:
+        """Visit ``waypoints`` (k, 3) m in order, resting ``dwell`` s at each: each is sent as
+        a goal once the platform reached the one before (:meth:`is_task_complete` drives
+        it; ``timeout`` s per waypoint).  False if the first is refused."""
+        points = [self._checked(p) for p in waypoints]
+        if not points:
+            raise ValueError('waypoints: expected at least one point')
+        if not self.go_to(points[0], tolerance, timeout):
+            return False
+        self._task.update(waypoints=points[1:], dwell=float(dwell))
+        return True
+
+    def is_task_complete(self) -> bool:
+        """Spin a little and tell whether the task of :meth:`go_to` / :meth:`follow` ended
+        (reached, rejected or timed out: :meth:`result`)."""
+        task = self._task
+        if task is None:
+            return True
+        self.executor.spin_once(timeout_sec=0.01)
+        now = time.monotonic()
+        values = self.statuses.get('trajectory', {}).get('values', {})
+        p = self._pose if self.robot is None else self.position(task['timeout'])
+        if task['arrived_at'] is None:
+            if now > task['deadline']:
+                self._finish(TaskResult(TaskResult.TIMEOUT, 'not within '
+                                        f'{task["tolerance"]:g} m in {task["timeout"]:g} s', p))
+                return True
+            if values.get('finished') == 'True' and p is not None and \
+                    np.linalg.norm(p - task['target']) <= task['tolerance']:
+                task['arrived_at'] = now
+        if task['arrived_at'] is None or now - task['arrived_at'] < \
+                (task['dwell'] if task['waypoints'] else 0.0):
+            return False
+        if not task['waypoints']:
+            self._finish(TaskResult(TaskResult.REACHED, position=p))
+            return True
+        target = task['waypoints'].pop(0)
+        accepted, reason = self._send_goal(target)
+        if not accepted:
+            self._finish(TaskResult(TaskResult.REJECTED, reason, p))
+            return True
+        task.update(target=target, arrived_at=None,
+                    deadline=time.monotonic() + task['timeout'])
+        return False
+
+    def result(self) -> TaskResult:
+        """How the last task ended (RUNNING while it goes on)."""
+        return self._result
+
+    def _finish(self, result):
+        self._result, self._task = result, None
+
+    @staticmethod
+    def _checked(point):
         point = np.asarray(point, dtype=float)
         if point.shape != (3,) or not np.all(np.isfinite(point)):
             raise ValueError(f'point: expected 3 finite numbers, got {point.tolist()}')
+        return point
+
+    def _send_goal(self, point, timeout=10.0):
+        """Publish a goal; (accepted, reason) from the trajectory's status."""
+        from geometry_msgs.msg import PointStamped
         before = self._goal_counts(timeout)
         msg = PointStamped()
         msg.header.frame_id = 'base'
@@ -166,7 +296,8 @@ class DeltaCommander:
         after = self.spin_until(answered, timeout, 'answer to the goal')
         if after[1] > before[1]:
             reason = self.statuses['trajectory']['values'].get('last_rejection', '')
-            raise GoalRejected(reason or 'goal rejected')
+            return False, reason or 'goal rejected'
+        return True, ''
 
     def _goal_counts(self, timeout):
         values = self.status('trajectory', timeout)
@@ -174,19 +305,21 @@ class DeltaCommander:
 
     def wait_until_arrived(self, point: Optional[Sequence[float]] = None,
                            tolerance: float = 1e-3, timeout: float = 30.0) -> np.ndarray:
-        """Until the trajectory reports its plan finished and (given ``point``) the platform
-        is within ``tolerance`` m of it; returns the platform position."""
-        target = None if point is None else np.asarray(point, dtype=float)
-
-        def arrived():
-            values = self.statuses.get('trajectory', {}).get('values', {})
-            if values.get('finished') != 'True':
-                return None
-            p = self.position(timeout)
-            if p is None or (target is not None and np.linalg.norm(p - target) > tolerance):
-                return None
-            return p
-        return self.spin_until(arrived, timeout, f'arrival within {tolerance:g} m').copy()
+        """Block until the task ends; returns the platform position if it reached its
+        target, raises GoalRejected or TimeoutError otherwise.  With ``point`` and no task
+        running: until the platform is within ``tolerance`` m of ``point``."""
+        if self._task is None and point is not None:
+            self._task = {'waypoints': [], 'target': self._checked(point),
+                          'tolerance': tolerance, 'dwell': 0.0, 'timeout': timeout,
+                          'deadline': time.monotonic() + timeout, 'arrived_at': None}
+        while not self.is_task_complete():
+            pass
+        result = self._result
+        if result == TaskResult.REJECTED:
+            raise GoalRejected(result.reason)
+        if result == TaskResult.TIMEOUT:
+            raise TimeoutError(result.reason)
+        return self.position(timeout)
 
     def resume(self, timeout: float = 10.0) -> str:
         """Call the trajectory's ``resume`` service (the task from where a hold interrupted
@@ -218,6 +351,21 @@ class DeltaCommander:
                               GetParameters.Request(names=list(names)), timeout)
         return {n: parameter_value_to_python(v) for n, v in zip(names, response.values)}
 
+    def set_distribution(self, method: str = 'qp', weighting: str = 'energy'):
+        """The distributor's ``method`` ('qp' or 'pinv') and ``weighting`` ('energy' or
+        'capacity'), set at run time."""
+        self.set_parameters('distributor', method=method, weighting=weighting)
+
+    def disable_actuators(self, indices: Sequence[int]):
+        """Tell the distributor to command zero on ``indices`` and share their load over the
+        others (it refuses to leave fewer than 3 arms); [] enables every arm again."""
+        self.set_parameters('distributor', disabled_actuators=[int(i) for i in indices])
+
+    def inject_failure(self, *indices: int):
+        """Make the simulated plant's actuators ``indices`` produce no torque (its
+        ``failed_actuators``; none: repair all).  The distributor detects it by itself."""
+        self.set_parameters('plant', failed_actuators=[int(i) for i in indices])
+
     def _call(self, srv_type, name, request, timeout):
         client = self._clients.get(name)
         if client is None:
@@ -228,4 +376,4 @@ class DeltaCommander:
         return future.result()
 
 
-__all__ = ['DeltaCommander', 'GoalRejected']
+__all__ = ['DeltaCommander', 'GoalRejected', 'TaskResult']
