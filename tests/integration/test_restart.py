@@ -198,16 +198,29 @@ def check_limits(run, kind='command'):
 
 
 def test_distributor_killed_and_restarted(tmp_path):
-    run, killed, restarted = kill_and_restart(tmp_path, 'distributor', 2.6)
+    # The hold is watched over the 2 s from 0.5 s after the kill.  A machine that stalls the
+    # plant's process for seconds then (3 s once in CI: "601 steps due at once", the
+    # simulation slipping behind the wall clock) leaves no poses stamped in that window, and
+    # a hold nobody simulated cannot be checked, so such a run is repeated (at most 3 times).
+    for attempt in range(3):
+        folder = tmp_path / f'attempt{attempt}'
+        folder.mkdir()
+        run, killed, restarted = kill_and_restart(folder, 'distributor', 2.6)
+        pose_t, pose = series(run, 'pose')
+        hold = (pose_t > killed + 0.5) & (pose_t < killed + 2.5)
+        if hold.sum() > 1.5 * RATE:
+            break
+        print(f'attempt {attempt}: {hold.sum()} poses in the 2 s hold window (the plant '
+              'stalled); again')
+    else:
+        pytest.fail('the plant stalled through the hold window 3 times')
     # the plant's safe stop: its first tick after the newest command aged past the timeout
     stops = events(run, 'plant', 'safe stop: newest command', run.times['moving'])
     assert stops, 'no safe stop after the distributor was killed'
     values = stops[0]['values']
     ticks, age = int(values['last_safe_stop_ticks']), float(values['last_safe_stop_age_ms'])
     assert ticks == 1, values
-    pose_t, pose = series(run, 'pose')
     # it brakes, then holds: drift over the 2 s after braking (0.5 s after the kill)
-    hold = (pose_t > killed + 0.5) & (pose_t < killed + 2.5)
     drift = float(np.max(np.linalg.norm(pose[hold] - pose[hold][0], axis=1)))
     at_kill = pose[np.searchsorted(pose_t, killed)]
     braking = float(np.linalg.norm(pose[hold][0] - at_kill))
