@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from redelta_core import load_robot, robot_from_dict
-from robot_reference import (ROBOT_FILES, ROBOT_IDS, derivative, kinetic_energy,
+from robot_reference import (ROBOT_FILES, ROBOT_IDS, ROBOTS, derivative, kinetic_energy,
                              potential_energy, random_points, straight_path)
 
 
@@ -174,3 +174,23 @@ def _as_dict(robot):
                     'upper_arm_inertia': 0.118, 'forearm_rod_mass': 0.12, 'elbow_mass': 0.15},
         'gravity': [0.0, 0.0, -9.81],
     }
+
+
+def test_a_torque_scale_scales_the_limits_and_the_force_capability_and_nothing_else():
+    """Robot.with_torque_scale: the zonotope {J^T tau : tau in the box} scales linearly with
+    the box, so the isotropic force scales by the same factor (no gravity); kinematics and
+    dynamics stay bit for bit."""
+    from redelta_core import isotropic_force
+    robot = load_robot(ROBOTS / '4n-1.yaml')
+    weaker = robot.with_torque_scale(0.5)
+    np.testing.assert_array_equal(weaker.torque_max, 0.5 * robot.torque_max)
+    np.testing.assert_array_equal(weaker.torque_min, 0.5 * robot.torque_min)
+    points = np.array([[0.0, 0.0, -0.775], [0.1, -0.05, -0.82]])
+    np.testing.assert_allclose(isotropic_force(weaker, points),
+                               0.5 * isotropic_force(robot, points), rtol=1e-12)
+    np.testing.assert_array_equal(weaker.inverse_kinematics(points),
+                                  robot.inverse_kinematics(points))
+    np.testing.assert_array_equal(weaker.mass_matrix(points), robot.mass_matrix(points))
+    for bad in (0.0, -1.0, float('nan')):
+        with pytest.raises(ValueError, match='torque scale'):
+            robot.with_torque_scale(bad)

@@ -291,3 +291,27 @@ def test_lockstep_plant_over_ros2_control(ros_node, io, tmp_path):
         spin_until(ros_node, lambda: at_step(3), 10.0, 'two commands, two steps', procs)
     finally:
         assert plant.stop() == 0, plant.output()
+
+
+def test_torque_limit_scale_saturates_at_the_scaled_limit(ros_node, io, tmp_path):
+    """torque_limit_scale 0.5: a command of 80 N m on a 100 N m motor is applied as 50 N m
+    (the plant's own, weaker motors), the other joints as commanded."""
+    states, _, pub, diags = io
+    states.clear()
+    plant = start_node('plant', tmp_path, ['resend_period:=0.05', 'torque_limit_scale:=0.5'])
+    try:
+        spin_until(ros_node, lambda: any(step_of(m) == 0 for m in states), 20.0,
+                   'joint_states of step 0', [plant])
+        spin_until(ros_node, lambda: pub.get_subscription_count() > 0, 10.0, 'plant sub',
+                   [plant])
+        tau = gravity_torque().copy()
+        tau[0] = 80.0
+        pub.publish(command(tau, 0))
+        spin_until(ros_node, lambda: any(step_of(m) == 1 for m in states), 10.0, 'step 1',
+                   [plant])
+        applied = np.array([m for m in states if step_of(m) == 1][-1].effort)
+        expected = np.clip(tau, 0.5 * ROBOT.torque_min, 0.5 * ROBOT.torque_max)
+        assert expected[0] == 50.0
+        np.testing.assert_allclose(applied, expected, atol=1e-12)
+    finally:
+        assert plant.stop() == 0, plant.output()

@@ -300,6 +300,16 @@ class Robot:
         """A copy with ``payload_mass`` kg added to the platform."""
         return replace(self, platform_mass=self.platform_mass + float(payload_mass), _cache={})
 
+    def with_torque_scale(self, scale):
+        """A copy whose torque limits are ``scale`` (> 0) times these (torque_min and
+        torque_max, N m): a plant whose motors are weaker or stronger than the controller
+        assumes."""
+        scale = float(scale)
+        if not scale > 0.0 or not np.isfinite(scale):
+            raise ValueError(f'torque scale: expected a finite number > 0, got {scale}')
+        return replace(self, torque_max=self.torque_max * scale,
+                       torque_min=self.torque_min * scale, _cache={})
+
     def with_rod_model(self, rod_model):
         """A copy using ``rod_model`` ('exact' or 'lumped') for the forearm rods."""
         return replace(self, rod_model=rod_model, _cache={})

@@ -78,8 +78,8 @@ def parameter_specs():
              read_only=True),
         Spec('coulomb_friction', 0.0, 'joint Coulomb friction, N m', (0.0, 1000.0),
              read_only=True),
-        Spec('torque_limit_scale', 1.0, "plant saturation = scale x the YAML's torque_max",
-             (0.0, 10.0), read_only=True),
+        Spec('torque_limit_scale', 1.0, "plant saturation = scale x the YAML's torque limits",
+             (0.01, 10.0), read_only=True),
         Spec('position_noise', 0.0, 'joint angle noise std, rad', (0.0, 0.1), read_only=True),
         Spec('velocity_noise', 0.0, 'joint rate noise std, rad/s', (0.0, 10.0),
              read_only=True),
@@ -130,9 +130,7 @@ class PlantNode(ControlNode):
         robot = load_robot_parameter(prm['robot'], prm['payload_mass'])
         scale = prm['torque_limit_scale']
         if scale != 1.0:
-            from dataclasses import replace
-            robot = replace(robot, torque_max=robot.torque_max * scale,
-                            torque_min=robot.torque_min * scale, _cache={})
+            robot = robot.with_torque_scale(scale)
         self.robot = robot
         n = robot.n
         self._check_indices(prm['failed_actuators'], StartupError)
