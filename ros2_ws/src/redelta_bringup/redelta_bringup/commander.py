@@ -89,8 +89,11 @@ class DeltaCommander:
             from redelta_nodes.parameters import load_robot_parameter
             self.robot = load_robot_parameter(robot)
         self._goal_pub = self.node.create_publisher(PointStamped, 'goal', qos.EVENTS)
+        # deep enough for the statuses of every node between two calls (each node sends one
+        # every 0.5 s and on events)
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics,
-                                      qos.EVENTS)
+                                      QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200,
+                                                 reliability=ReliabilityPolicy.RELIABLE))
         self.node.create_subscription(PoseStamped, 'platform_pose', self._on_pose, latest)
         if self.robot is not None:
             self.node.create_subscription(JointState, state_topic, self._on_state, latest)
@@ -145,17 +148,23 @@ class DeltaCommander:
             self.executor.spin_once(timeout_sec=min(left, 0.05))
 
     # ------------------------------------------------------------------ status
-    def status(self, node: str, timeout: float = 5.0) -> dict:
-        """The newest /diagnostics values of ``node`` ('trajectory', 'distributor', 'plant',
-        'kinematics', ...), as strings keyed by name (docs/nodes.md)."""
-        self.spin_until(lambda: node in self.statuses or None, timeout, f'status of {node}')
+    def status(self, node: str, timeout: float = 5.0, fresh: bool = True) -> dict:
+        """The /diagnostics values of ``node`` ('trajectory', 'distributor', 'plant',
+        'kinematics', ...), as strings keyed by name (docs/nodes.md): with ``fresh`` one taken
+        after the call (the nodes report every 0.5 s), else the newest one heard."""
+        self._fresh_statuses([node], timeout, fresh)
         return dict(self.statuses[node]['values'])
+
+    def _fresh_statuses(self, nodes, timeout, fresh=True):
+        since = time.monotonic() if fresh else -np.inf
+        self.spin_until(lambda: all(n in self.statuses and self.statuses[n]['received'] >= since
+                                    for n in nodes) or None, timeout,
+                        f'status of {", ".join(nodes)}')
 
     def wait_until_ready(self, timeout: float = 30.0, nodes: Sequence[str] = NODES):
         """Until every node of ``nodes`` has reported and the trajectory has started (it
         knows the measured pose, so it takes goals)."""
-        for node in nodes:
-            self.status(node, timeout)
+        self._fresh_statuses(list(nodes), timeout, fresh=False)
         self.spin_until(lambda: self.statuses['trajectory']['values'].get('started')
                         == 'True' or None, timeout, 'trajectory started')
 
@@ -195,9 +204,10 @@ class DeltaCommander:
         return {'name': list(msg.name), 'position': list(msg.position),
                 'velocity': list(msg.velocity), 'effort': list(msg.effort)}
 
-    def diagnostics(self) -> Dict[str, dict]:
-        """{node: newest /diagnostics values} of every node heard so far (spins once)."""
-        self.executor.spin_once(timeout_sec=0.0)
+    def diagnostics(self, timeout: float = 5.0) -> Dict[str, dict]:
+        """{node: /diagnostics values} of every node heard, those of the four chain nodes
+        taken after the call."""
+        self._fresh_statuses(NODES, timeout)
         return {name: dict(entry['values']) for name, entry in self.statuses.items()}
 
     # ------------------------------------------------------------------ goals
@@ -282,7 +292,7 @@ class DeltaCommander:
     def _send_goal(self, point, timeout=10.0):
         """Publish a goal; (accepted, reason) from the trajectory's status."""
         from geometry_msgs.msg import PointStamped
-        before = self._goal_counts(timeout)
+        before = self._goal_counts(timeout, fresh=True)
         msg = PointStamped()
         msg.header.frame_id = 'base'
         msg.point.x, msg.point.y, msg.point.z = map(float, point)
@@ -299,8 +309,8 @@ class DeltaCommander:
             return False, reason or 'goal rejected'
         return True, ''
 
-    def _goal_counts(self, timeout):
-        values = self.status('trajectory', timeout)
+    def _goal_counts(self, timeout, fresh=False):
+        values = self.status('trajectory', timeout, fresh)
         return int(values['goals_accepted']), int(values['goals_rejected'])
 
     def wait_until_arrived(self, point: Optional[Sequence[float]] = None,
