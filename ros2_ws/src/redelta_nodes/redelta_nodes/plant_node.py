@@ -338,10 +338,10 @@ class PlantNode(ControlNode):
         ns = self.sim.steps * self.dt_ns
         # real time: the wall-clock time of the simulated instant (system clock, as the ROS
         # clock of every node without sim time)
-        stamp = split_stamp(ns if self.lockstep else self.rt_origin + ns)
+        stamp_ns = ns if self.lockstep else self.rt_origin + ns
+        stamp = split_stamp(stamp_ns)
         meas = self.sim.measure()
-        state = self.encode_state(stamp[0] * NS + stamp[1], meas.position, meas.velocity,
-                                  meas.effort)
+        state = self.encode_state(stamp_ns, meas.position, meas.velocity, meas.effort)
         self.published_wall = time.perf_counter()
         if not self.lockstep:
             self.published_at[self.sim.steps % PUBLISHED_KEPT] = (
