@@ -255,6 +255,7 @@ def test_lockstep_plant_over_ros2_control(ros_node, io, tmp_path):
     ros_node.create_subscription(JointState, '/joint_states', states.append, qos.CONTROL)
     pub = ros_node.create_publisher(Float64MultiArray, '/effort_controller/commands',
                                     qos.CONTROL)
+    earlier = len(diags.statuses)          # statuses of the plants of earlier tests
     plant = start_node('plant', tmp_path, ['resend_period:=0.05',
                                            'command_interface:=ros2_control',
                                            f'controller_joints:=[{",".join(joints)}]'])
@@ -276,7 +277,7 @@ def test_lockstep_plant_over_ros2_control(ros_node, io, tmp_path):
         np.testing.assert_allclose(at_step(1)[-1].effort, tau[order], atol=1e-12)
 
         def applied():
-            status = [s for s in diags.statuses if s.name.endswith('plant')
+            status = [s for s in diags.statuses[earlier:] if s.name.endswith('plant')
                       and values(s).get('steps') == '1']
             return status and json.loads(values(status[-1])['applied_effort'])
         spin_until(ros_node, applied, 10.0, 'status after step 1', procs)
