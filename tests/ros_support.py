@@ -23,7 +23,9 @@ INSTALL = REPO / 'ros2_ws' / 'install'
 REAL_TIME_RATE = 200.0
 REAL_TIME_OVERRIDES = {'plant': {'command_timeout': 0.05},
                        'distributor': {'kp': 2500.0, 'kd': 100.0},
-                       'trajectory': {'following_error_limit': 0.03, 'state_timeout': 0.25}}
+                       'trajectory': {'following_error_limit': 0.03, 'state_timeout': 0.25,
+                                      # kinematics, the distributor, the ChainRun monitor
+                                      'wait_for_subscribers': 3}}
 
 
 def executable(package, name):

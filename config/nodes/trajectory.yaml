@@ -13,6 +13,8 @@
                               # clock_period_steps); a goal takes effect this many steps late
     max_clock_jump: 100       # a /clock further ahead of the last one is dropped (steps)
     start_from_measured: true # start the plan where the first joint_states puts the platform
+    wait_for_subscribers: 0   # real time: the plan starts once reference has this many
+                              # subscribers (3: kinematics, distributor, a recorder)
     following_error_limit: 0.005   # real time: hold beyond this tracking error (m; 0: never)
     state_timeout: 0.05       # real time: hold when joint_states stop for this long (s)
     stamp_tolerance: 0.005    # real time: joint_states stamped further ahead are dropped (s)

@@ -193,6 +193,32 @@ def test_hostile_clock_neither_floods_nor_stalls(ros_node, traj):
     assert 'Traceback' not in traj['proc'].output()
 
 
+def real_time_trajectory(ros_node, tmp_path, namespace, more=()):
+    """A real-time trajectory node at 200 Hz in ``namespace`` (``more``: further '-p'
+    settings): (its references as they come, publishers of joint_states and joint_command,
+    the process)."""
+    from sensor_msgs.msg import JointState
+    from trajectory_msgs.msg import MultiDOFJointTrajectory
+    from ros_support import NodeProcess
+    from node_support import NODES
+    from redelta_nodes import qos
+    refs = []
+    ros_node.create_subscription(MultiDOFJointTrajectory, f'/{namespace}/reference',
+                                 refs.append, qos.stream(False))
+    states = ros_node.create_publisher(JointState, f'/{namespace}/joint_states', qos.REALTIME)
+    commands = ros_node.create_publisher(JointState, f'/{namespace}/joint_command',
+                                         qos.REALTIME)
+    # state_timeout: this process publishes the states, and a pause of its own (its garbage
+    # collector after the whole suite) must not read as a plant that stopped
+    settings = ['lockstep:=false', 'use_sim_time:=false', 'rate:=200.0', 'state_timeout:=1.0',
+                *more]
+    proc = NodeProcess('redelta_nodes', 'trajectory', log_dir=tmp_path, label=namespace,
+                       ros_args=['--params-file', str(NODES / 'trajectory.yaml'),
+                                 *[a for setting in settings for a in ('-p', setting)],
+                                 '-r', f'__ns:=/{namespace}']).start()
+    return refs, states, commands, proc
+
+
 def test_real_time_start_hold_and_resume(ros_node, tmp_path):
     """Real time: the node starts from the measured pose (not the task's start) and holds
     it until a controller commands; then it plays the task ahead of time, holds at the
@@ -201,22 +227,7 @@ def test_real_time_start_hold_and_resume(ros_node, tmp_path):
     import time
     from sensor_msgs.msg import JointState
     from std_srvs.srv import Trigger
-    from trajectory_msgs.msg import MultiDOFJointTrajectory
-    from ros_support import NodeProcess
-    from node_support import NODES
-    from redelta_nodes import qos
-    refs = []
-    ros_node.create_subscription(MultiDOFJointTrajectory, '/rtt/reference', refs.append,
-                                 qos.stream(False))
-    states = ros_node.create_publisher(JointState, '/rtt/joint_states', qos.REALTIME)
-    commands = ros_node.create_publisher(JointState, '/rtt/joint_command', qos.REALTIME)
-    proc = NodeProcess('redelta_nodes', 'trajectory', log_dir=tmp_path, label='rtt',
-                       ros_args=['--params-file', str(NODES / 'trajectory.yaml'),
-                                 '-p', 'lockstep:=false', '-p', 'use_sim_time:=false',
-                                 '-p', 'rate:=200.0', '-p', 'state_timeout:=1.0',
-                                 '-r', '__ns:=/rtt']).start()
-    # state_timeout: this process publishes the states, and a pause of its own (its garbage
-    # collector after the whole suite) must not read as a plant that stopped
+    refs, states, commands, proc = real_time_trajectory(ros_node, tmp_path, 'rtt')
     measured = np.array([-0.11, 0.03, -0.79])       # not the task's start (-0.1525, 0, -0.775)
     q = ROBOT.inverse_kinematics(measured).tolist()
 
@@ -274,6 +285,53 @@ def test_real_time_start_hold_and_resume(ros_node, tmp_path):
         pump(10.0, lambda: proc.output().count('holding at the measured pose: following') > 1)
         assert proc.output().count('holding at the measured pose: following') == 2, \
             proc.output()
+    finally:
+        assert proc.stop() == 0, proc.output()
+    assert 'Traceback' not in proc.output()
+
+
+def test_real_time_plan_waits_for_its_reference_readers(ros_node, tmp_path):
+    """Real time, wait_for_subscribers 2: with a controller commanding but one reader of
+    reference, the node keeps holding the measured pose and says what it waits for; a
+    second reader starts the plan."""
+    import time
+    from sensor_msgs.msg import JointState
+    from trajectory_msgs.msg import MultiDOFJointTrajectory
+    from redelta_nodes import qos
+    refs, states, commands, proc = real_time_trajectory(ros_node, tmp_path, 'rtw',
+                                                        ['wait_for_subscribers:=2'])
+    start = np.array([-0.1525, 0.0, -0.775])
+    q = ROBOT.inverse_kinematics(start).tolist()
+
+    def pump(until, seconds=10.0, what='the trajectory'):
+        end = time.monotonic() + seconds
+        while time.monotonic() < end and not until():
+            msg = JointState(name=list(ROBOT.joint_names), position=q, velocity=[0.0] * ROBOT.n)
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(time.time_ns(), 10**9)
+            states.publish(msg)
+            commands.publish(JointState(name=list(ROBOT.joint_names), effort=[0.0] * ROBOT.n))
+            step = time.monotonic() + 0.01
+            spin_until(ros_node, lambda: time.monotonic() > step, 5.0, 'a tick', [proc])
+        assert until(), f'{what} within {seconds} s: {proc.output()}'
+
+    def moved(messages):
+        return max((float(np.linalg.norm(np.array([
+            m.points[0].transforms[0].translation.x, m.points[0].transforms[0].translation.y,
+            m.points[0].transforms[0].translation.z]) - start)) for m in messages), default=0.0)
+    try:
+        spin_until(ros_node, lambda: states.get_subscription_count() > 0, 20.0,
+                   'trajectory subscriptions', [proc])
+        pump(lambda: 'once reference has 2 subscribers (now 1)' in proc.output(),
+             what='the wait for a second reader')
+        count = len(refs)
+        pump(lambda: len(refs) > count + 100, what='100 more references')
+        assert 'hold ended' not in proc.output()
+        assert moved(refs) < 1e-12                  # still the measured pose
+        ros_node.create_subscription(MultiDOFJointTrajectory, '/rtw/reference',
+                                     lambda msg: None, qos.stream(False))
+        pump(lambda: 'hold ended: a controller commands' in proc.output(),
+             what='the plan starting')
+        pump(lambda: moved(refs) > 1e-3, what='the reference moving')
     finally:
         assert proc.stop() == 0, proc.output()
     assert 'Traceback' not in proc.output()

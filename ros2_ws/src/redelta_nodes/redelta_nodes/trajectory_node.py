@@ -85,6 +85,10 @@ def parameter_specs():
         Spec('start_from_measured', True, 'start the plan at the platform position measured '
              'by the first joint_states (false: at the task start, without waiting)',
              read_only=True),
+        Spec('wait_for_subscribers', 0, 'real time: the plan leaves its hold at the measured '
+             'pose only once reference has this many subscribers (e.g. 3: kinematics, the '
+             'distributor and a recorder), so none misses the start of the motion', (0, 100),
+             read_only=True),
         Spec('following_error_limit', 0.005, 'real time: hold when the measured platform is '
              'farther than this from its reference, m (0: never)', (0.0, 1.0)),
         Spec('state_timeout', 0.05, 'real time: hold when no joint_states came for this long, '
@@ -187,6 +191,7 @@ class TrajectoryNode(ControlNode):
         self.holds = 0
         self.state_sub = None
         self.command_sub = None      # real time: until a controller commands
+        self.waiting_for_readers = False
         self.command_input = self.interface.command_input()
         self.commanded = False
         watched = {}
@@ -459,7 +464,7 @@ class TrajectoryNode(ControlNode):
         first = self.origin_ns is None
         if first:
             self.origin_ns = now
-        if self.commanded and self.command_sub is not None:
+        if self.commanded and self.command_sub is not None and self._readers_ready():
             self.destroy_subscription(self.command_sub)
             self.command_sub = None
             self._leave_hold(self.plan, now, 'a controller commands')
@@ -473,6 +478,19 @@ class TrajectoryNode(ControlNode):
                 self._publish(stamp)
         if self.hold is None:
             self._check_finished()
+
+    def _readers_ready(self):
+        """Whether reference has its ``wait_for_subscribers`` readers; says once what the
+        start waits for while it does not."""
+        readers = self.pub.get_subscription_count()
+        wanted = self.params['wait_for_subscribers']
+        if readers >= wanted:
+            return True
+        if not self.waiting_for_readers:
+            self.waiting_for_readers = True
+            self.get_logger().info(f'a controller commands; the plan starts once reference has '
+                                   f'{wanted} subscribers (now {readers})')
+        return False
 
     def _publish_hold(self, stamp):
         zero = (0.0, 0.0, 0.0)
