@@ -179,12 +179,24 @@ def test_real_time_safe_stop(ros_node, io, tmp_path, engine):
     assert 'Traceback' not in plant.output() and 'Exception in' not in plant.output()
 
 
+def command_drops(diags):
+    """(commands the plant dropped, the reason of the last one) from its newest status that
+    counts them ((0, '') before any)."""
+    newest = (0, '')
+    for status in diags.find('plant', 'dropped_joint_command='):
+        values = {kv.key: kv.value for kv in status.values}
+        count = int(values['dropped_joint_command'])
+        if count >= newest[0]:
+            newest = (count, values.get('reason', values.get('last_drop_reason', '')))
+    return newest
+
+
 def test_real_time_commands_need_a_current_stamp(ros_node, io, tmp_path):
     """Real time: a command stamped in the future, older than command_timeout, zero, or not
     after the newest one taken is dropped with the reason; current ones are applied."""
     import time
     states, poses, pub, diags = io
-    plant = start_node('plant', tmp_path, ['lockstep:=false', 'command_timeout:=0.2'],
+    plant = start_node('plant', tmp_path, ['lockstep:=false', 'command_timeout:=5.0'],
                        label='plant_stamps')
     procs = [plant]
     try:
@@ -195,25 +207,38 @@ def test_real_time_commands_need_a_current_stamp(ros_node, io, tmp_path):
                                       len(states) > n0 + 20), 20.0, 'states under command',
                    procs)
         now = time.time_ns()
-        offsets = {'in the future': 10**9, 's old (more than': -10**9}
+        offsets = {'in the future': 10**9, 's old (more than': -20 * 10**9}
         for reason, offset in offsets.items():
             msg = command([50.0, 50.0, 50.0, 50.0], 0)
             msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(now + offset, 10**9)
             pub.publish(msg)
             spin_until(ros_node, lambda: diags.find('plant', reason), 10.0,
                        f'a command dropped: {reason}', procs)
-        marked = gravity_torque() + 0.5
-        newest = command_now(marked)
-        earlier = command([50.0, 50.0, 50.0, 50.0], 0)
-        stamp = newest.header.stamp.sec * 10**9 + newest.header.stamp.nanosec - 10**7
-        earlier.header.stamp.sec, earlier.header.stamp.nanosec = divmod(stamp, 10**9)
-        pub.publish(newest)
-        # taken (applied) first: the real-time reader keeps only the newest sample
-        spin_until(ros_node, lambda: any(np.allclose(m.effort, marked) for m in states[-5:]),
-                   10.0, 'the newest command applied', procs)
-        pub.publish(earlier)        # 10 ms before the newest one taken: out of order
-        spin_until(ros_node, lambda: diags.find('plant', 'older than the newest one taken'),
-                   10.0, 'an out-of-order command dropped', procs)
+        # An out-of-order command must arrive within command_timeout of the newest one's
+        # stamp, else it is dropped as too old first.  This process reads the states late
+        # when the machine is loaded (by up to a second seen), hence the long timeout, and a
+        # stall longer than that gets another try.
+        for attempt in range(3):
+            marked = gravity_torque() + 0.5 + 0.1 * attempt
+            newest = command_now(marked)
+            earlier = command([50.0, 50.0, 50.0, 50.0], 0)
+            stamp = newest.header.stamp.sec * 10**9 + newest.header.stamp.nanosec - 10**6
+            earlier.header.stamp.sec, earlier.header.stamp.nanosec = divmod(stamp, 10**9)
+            pub.publish(newest)
+            # taken (applied) first: the real-time reader keeps only the newest sample
+            spin_until(ros_node, lambda: any(np.allclose(m.effort, marked)
+                                             for m in states[-5:]),
+                       10.0, 'the newest command applied', procs)
+            before = command_drops(diags)[0]
+            pub.publish(earlier)        # 1 ms before the newest one taken: out of order
+            spin_until(ros_node, lambda: command_drops(diags)[0] > before, 10.0,
+                       'an out-of-order command dropped', procs)
+            reason = command_drops(diags)[1]
+            if 'older than the newest one taken' in reason:
+                break
+            print(f'attempt {attempt}: dropped for another reason: {reason}')
+        else:
+            pytest.fail('the out-of-order command came too late to be taken 3 times')
         # none of the dropped ones was ever applied
         assert all(max(abs(e) for e in m.effort) < 50.0 for m in states[n0:])
     finally:
