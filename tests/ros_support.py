@@ -67,3 +67,13 @@ def spin_until(node, predicate, timeout, what='condition', processes=()):
             logs = ''.join(f'\n--- {proc.label}:\n{proc.output()[-2000:]}' for proc in processes)
             raise TimeoutError(f'no {what} within {timeout} s{logs}')
         rclpy.spin_once(node, timeout_sec=0.05)
+
+
+def latest_series(run, kind):
+    """(stamps s, values (k, m)) of a ChainRun's recorded series ``kind`` in stamp order, the
+    sample that came last for a stamp sent again (a real-time trajectory re-sends the stamps
+    it published ahead when it holds)."""
+    import numpy as np
+    latest = dict(run.series[kind])
+    stamps = sorted(latest)
+    return np.array(stamps) * 1e-9, np.array([latest[s] for s in stamps])

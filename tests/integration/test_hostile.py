@@ -15,7 +15,7 @@ import time
 import numpy as np
 import pytest
 from conftest import CONFIG
-from ros_support import REAL_TIME_OVERRIDES, REAL_TIME_RATE
+from ros_support import REAL_TIME_OVERRIDES, REAL_TIME_RATE, latest_series
 
 from redelta_core import load_robot
 from redelta_core.trajectory import load_task, plan_task
@@ -174,9 +174,7 @@ def test_real_time_chain_survives_a_hostile_peer(tmp_path):
     commands = np.array([s for s, _ in run.series['command']]) * 1e-9
     assert (commands > wall_end + clock_offset + 1.0).sum() > 0.5 * after.sum(), \
         (np.sort(commands)[-5:] - (wall_end + clock_offset), chain_report(run))
-    refs = sorted(run.series['reference'])
-    ref_t = np.array([s for s, _ in refs]) * 1e-9
-    ref_p = np.array([v for _, v in refs])
+    ref_t, ref_p = latest_series(run, 'reference')
     poses = np.array([v for _, v in run.series['pose']])[after]
     expected = np.stack([np.interp(pose_t[after], ref_t, ref_p[:, i]) for i in range(3)], 1)
     error = np.linalg.norm(poses - expected, axis=1)

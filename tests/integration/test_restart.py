@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 import yaml
 from conftest import CONFIG
-from ros_support import REAL_TIME_OVERRIDES, REAL_TIME_RATE
+from ros_support import REAL_TIME_OVERRIDES, REAL_TIME_RATE, latest_series
 
 from redelta_core import load_robot
 
@@ -162,18 +162,10 @@ def commanding_again(seconds):
         len(run.raw['command']) - run.commands_before_restart > seconds * RATE
 
 
-def series(run, kind):
-    """(stamps s, values (k, m)) of a recorded series in stamp order, the sample that came
-    last for a stamp sent again (a node re-publishes the references it holds for)."""
-    latest = dict(run.series[kind])
-    stamps = sorted(latest)
-    return (np.array(stamps) * 1e-9, np.array([latest[s] for s in stamps]))
-
-
 def tracking_error(run):
     """(pose stamps s, |pose - reference at the pose's stamp| m)."""
-    pose_t, pose = series(run, 'pose')
-    ref_t, ref = series(run, 'reference')
+    pose_t, pose = latest_series(run, 'pose')
+    ref_t, ref = latest_series(run, 'reference')
     inside = (pose_t >= ref_t[0]) & (pose_t <= ref_t[-1])
     pose_t, pose = pose_t[inside], pose[inside]
     expected = np.stack([np.interp(pose_t, ref_t, ref[:, i]) for i in range(3)], axis=1)
@@ -192,7 +184,7 @@ def report(tmp_path, figures):
 
 
 def check_limits(run, kind='command'):
-    _, efforts = series(run, kind)
+    _, efforts = latest_series(run, kind)
     assert efforts.shape[0] > 100 and np.all(np.isfinite(efforts))
     assert np.all(np.abs(efforts) <= run.robot.torque_max + 1e-9), np.max(np.abs(efforts))
 
@@ -206,7 +198,7 @@ def test_distributor_killed_and_restarted(tmp_path):
         folder = tmp_path / f'attempt{attempt}'
         folder.mkdir()
         run, killed, restarted = kill_and_restart(folder, 'distributor', 2.6)
-        pose_t, pose = series(run, 'pose')
+        pose_t, pose = latest_series(run, 'pose')
         hold = (pose_t > killed + 0.5) & (pose_t < killed + 2.5)
         if hold.sum() > 1.5 * RATE:
             break
@@ -227,7 +219,7 @@ def test_distributor_killed_and_restarted(tmp_path):
     assert drift < 1e-3, drift
     # the restarted distributor: torques within the limits, tracking back under 0.1 mm
     check_limits(run)
-    commands_t, _ = series(run, 'command')
+    commands_t, _ = latest_series(run, 'command')
     first = commands_t[commands_t > restarted][0]
     t, error = tracking_error(run)
     late = t > first + 0.5
@@ -244,7 +236,7 @@ def test_distributor_killed_and_restarted(tmp_path):
 def test_plant_killed_and_restarted(tmp_path):
     run, killed, restarted = kill_and_restart(tmp_path, 'plant', 1.5)
     assert events(run, 'distributor', 'no joint_states for more than', run.times['moving'])
-    commands_t, _ = series(run, 'command')
+    commands_t, _ = latest_series(run, 'command')
     # nothing commanded while the plant was away (the commands answer states, and none came)
     gap = (commands_t > killed + 0.1) & (commands_t < restarted)
     assert not gap.any(), commands_t[gap][:5]
@@ -285,7 +277,7 @@ def test_trajectory_killed_and_restarted(tmp_path):
         folder = tmp_path / f'attempt{attempt}'
         folder.mkdir()
         run, _, restarted = kill_and_restart(folder, 'trajectory', 1.0)
-        ref_t, ref = series(run, 'reference')
+        ref_t, ref = latest_series(run, 'reference')
         new = ref_t > restarted
         assert new.sum() > RATE, new.sum()
         started_at, waited_t, hold_t = restarted_start(folder / 'logs' / 'trajectory.log')
@@ -299,7 +291,7 @@ def test_trajectory_killed_and_restarted(tmp_path):
     # the first reference is the pose the node measured when it started (logged to 1 um) ...
     step = float(np.linalg.norm(first - started_at))
     # ... which is where the platform was (it stands in the plant's safe stop meanwhile)
-    pose_t, pose = series(run, 'pose')
+    pose_t, pose = latest_series(run, 'pose')
     platform = float(np.linalg.norm(first - pose[np.searchsorted(pose_t, first_t) - 1]))
     # and the references go on smoothly until a hold for a fault (a loaded machine can cause
     # one; the reference then moves to the measured pose at once, by design)

@@ -7,7 +7,7 @@ joint_command run.)"""
 
 import numpy as np
 from conftest import CONFIG
-from ros_support import REAL_TIME_OVERRIDES, REAL_TIME_RATE
+from ros_support import REAL_TIME_OVERRIDES, REAL_TIME_RATE, latest_series
 
 from redelta_core import load_robot
 from redelta_core.trajectory import load_task, plan_task
@@ -42,9 +42,7 @@ def test_real_time_chain_over_ros2_control(tmp_path):
     # the platform moved along the task, tracking the references it was given
     pose_t = np.array([s for s, _ in run.series['pose']]) * 1e-9
     poses = np.array([v for _, v in run.series['pose']])
-    refs = sorted(run.series['reference'])
-    ref_t = np.array([s for s, _ in refs]) * 1e-9
-    ref_p = np.array([v for _, v in refs])
+    ref_t, ref_p = latest_series(run, 'reference')
     assert np.ptp(poses[:, 0]) > 0.05, 'the platform did not move along the task'
     late = pose_t > pose_t[0] + 1.0
     expected = np.stack([np.interp(pose_t[late], ref_t, ref_p[:, i]) for i in range(3)], 1)
