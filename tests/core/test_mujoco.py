@@ -88,7 +88,7 @@ def test_platform_acceleration_agrees_with_the_model(robot, sim):
 def test_free_motion_conserves_energy(robot):
     """No gravity, no torque: the linkage coasts and its energy (MuJoCo's count, every body)
     stays within 1e-4 of its start over 1 s."""
-    weightless = replace(robot, gravity=np.zeros(3), _cache={})
+    weightless = replace(robot, gravity=np.zeros(3))
     sim = MujocoDelta(weightless, dt=0.001)
     p, v, _ = random_states(robot, 1, seed=3)
     sim.reset(p[0], 0.3 * v[0] / max(np.linalg.norm(v[0]), 1e-9))
@@ -246,7 +246,7 @@ def test_mujoco_plant_has_the_model_plants_interface():
 
 def test_the_rods_are_the_robots_parallelogram_width_apart():
     robot = load_robot(next(path for path in ROBOT_FILES if path.stem == '4n-3'))
-    robot = replace(robot, parallelogram_width=np.array([0.05, 0.1, 0.15, 0.2]), _cache={})
+    robot = replace(robot, parallelogram_width=np.array([0.05, 0.1, 0.15, 0.2]))
     sim = MujocoDelta(robot)
     sim.reset([-0.1525, 0.0, -0.775])
     for i, width in enumerate(robot.parallelogram_width):

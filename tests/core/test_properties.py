@@ -110,7 +110,7 @@ def test_scaling_capability_never_exceeds_optimal_order(name, data, gravity):
 
 def _enlarged(rob, factor_max, factor_min):
     return replace(rob, torque_max=rob.torque_max * factor_max,
-                   torque_min=rob.torque_min * factor_min, _cache={})
+                   torque_min=rob.torque_min * factor_min)
 
 
 @settings(max_examples=20)
@@ -149,7 +149,7 @@ def test_relabelling_permutes_every_per_arm_field_completeness(name):
 def test_capability_is_invariant_under_relabelling_the_arms(name, data, gravity):
     rob = robot(name)
     order = list(data.draw(st.permutations(range(rob.n))))
-    permuted = replace(rob, joint_names=tuple(rob.joint_names[i] for i in order), _cache={},
+    permuted = replace(rob, joint_names=tuple(rob.joint_names[i] for i in order),
                        **{key: getattr(rob, key)[order] for key in PER_ARM})
     point = data.draw(reachable_point(name, SMALL_MARGIN))
     direction = data.draw(unit_direction())

@@ -1,6 +1,8 @@
 """Rigid-body dynamics against independent routes: energy balance, kinetic energy of the
 bodies, potential energy gradient, Lagrange's equations by finite differences."""
 
+import copy
+
 import numpy as np
 import pytest
 
@@ -194,3 +196,31 @@ def test_a_torque_scale_scales_the_limits_and_the_force_capability_and_nothing_e
     for bad in (0.0, -1.0, float('nan')):
         with pytest.raises(ValueError, match='torque scale'):
             robot.with_torque_scale(bad)
+
+
+def test_a_replaced_robot_has_its_own_constants():
+    """dataclasses.replace on a Robot rebuilds its derived constants: a variant with other
+    gravity, platform mass and forearms computes bit for bit what the same robot loaded from
+    its own description does, on the batch and the single-point path, and the original is
+    unchanged."""
+    from dataclasses import replace
+    base = _as_dict(load_robot(ROBOTS / '4n-3.yaml'))
+    robot = robot_from_dict(base)
+    moon = copy.deepcopy(base)
+    moon['gravity'] = [0.0, 0.0, -1.62]
+    moon['inertia']['platform_mass'] = 2.0
+    moon['geometry']['forearm_length'] = 0.95
+    loaded = robot_from_dict(moon)
+    variant = replace(robot, gravity=np.array([0.0, 0.0, -1.62]), platform_mass=2.0,
+                      forearm_length=np.full(robot.n, 0.95))
+    points = np.array([[0.0, 0.0, -0.8], [0.1, -0.05, -0.85]])
+    velocity = np.array([0.3, -0.2, 0.1])
+    for method in ('gravity_wrench', 'mass_matrix', 'inverse_kinematics', 'jacobian'):
+        for p in (points, points[0]):
+            np.testing.assert_array_equal(getattr(variant, method)(p),
+                                          getattr(loaded, method)(p), err_msg=method)
+    np.testing.assert_array_equal(variant.point_dynamics(points[0], velocity).bias,
+                                  loaded.point_dynamics(points[0], velocity).bias)
+    np.testing.assert_array_equal(robot.gravity_wrench(points),
+                                  robot_from_dict(base).gravity_wrench(points))
+    assert not np.allclose(robot.gravity_wrench(points), variant.gravity_wrench(points))

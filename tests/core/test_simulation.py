@@ -26,7 +26,7 @@ def robot():
 
 @pytest.fixture(scope='module')
 def weightless(robot):
-    return replace(robot, gravity=np.zeros(3), _cache={})
+    return replace(robot, gravity=np.zeros(3))
 
 
 def simulate(robot, dt, duration, tau=None, **kw):

@@ -171,7 +171,7 @@ def test_joint_speed_limits_hold_by_finite_differences_of_inverse_kinematics(cyc
     q = ROBOT.inverse_kinematics(cycle.position)
     fastest = np.max(np.abs(np.diff(q, axis=0)) / np.diff(cycle.t)[:, None])
     limit = 0.6 * fastest
-    slow = replace(ROBOT, velocity_max=np.full(ROBOT.n, limit), _cache={})
+    slow = replace(ROBOT, velocity_max=np.full(ROBOT.n, limit))
     limited = time_optimal_cycle(slow, pick_and_place_moves(), jerk_max=None, spacing=SPACING)
     angles = slow.inverse_kinematics(limited.position)
     speeds = np.abs(np.diff(angles, axis=0)) / np.diff(limited.t)[:, None]
@@ -187,12 +187,12 @@ def test_more_payload_is_never_faster_and_stronger_motors_never_slower():
              for m in (0.0, 0.5, 1.0, 2.0)]
     assert np.all(np.diff(times) > 0.0), times
     stronger = replace(ROBOT, torque_max=ROBOT.torque_max * 1.25,
-                       torque_min=ROBOT.torque_min * 1.25, _cache={})
+                       torque_min=ROBOT.torque_min * 1.25)
     assert solve_profile(path_constraints(stronger, out, grid)).duration < times[0]
     # a torque margin is the same as weaker motors
     margin = solve_profile(path_constraints(ROBOT, out, grid, torque_margin=0.2)).duration
     weaker = replace(ROBOT, torque_max=ROBOT.torque_max * 0.8,
-                     torque_min=ROBOT.torque_min * 0.8, _cache={})
+                     torque_min=ROBOT.torque_min * 0.8)
     assert margin == pytest.approx(solve_profile(path_constraints(weaker, out, grid)).duration,
                                    rel=1e-12)
 

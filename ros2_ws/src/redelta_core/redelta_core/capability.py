@@ -34,7 +34,7 @@ processed in chunks of ``chunk`` to bound memory.
 
 import numpy as np
 
-from .robot import _as_points as _points
+from .shapes import as_points
 
 _METHODS = ('optimal', 'scaling')
 # A generator pair whose cross product is below this fraction of |g_i| |g_j| is (nearly)
@@ -192,7 +192,7 @@ def _evaluate(robot, points, directions, method, gravity, chunk, isotropic):
     """Run the method's kernel over the reachable points in chunks: forces (k, m), and with
     ``isotropic`` also the isotropic force (k,); NaN rows for unreachable points."""
     _check_method(method)
-    pts, single = _points(points)
+    pts, single = as_points(points)
     dirs = unit_directions(directions)
     lower = np.asarray(robot.torque_min, dtype=float)
     upper = np.asarray(robot.torque_max, dtype=float)

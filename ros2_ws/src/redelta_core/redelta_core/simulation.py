@@ -17,7 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .robot import _floats, _optional_floats, _point_acceleration
+from .point_model import point_acceleration
+from .shapes import float_vector, optional_force
 
 
 @dataclass(frozen=True)
@@ -126,10 +127,10 @@ class PlantSimulator:
     def acceleration(self, p, v, tau, external_force=None):
         """pddot (3,) m/s^2 at (p (3,) m, v (3,) m/s) with applied torque tau (n,) N m plus
         friction: the RK4 stage of :meth:`step` for array inputs."""
-        return np.array(self._stage(_floats(p, 3, 'point', as_list=False),
-                                    _floats(v, 3, 'velocity'),
-                                    _floats(tau, self.robot.n, 'tau'),
-                                    _optional_floats(external_force)))
+        return np.array(self._stage(float_vector(p, 3, 'point', as_list=False),
+                                    float_vector(v, 3, 'velocity'),
+                                    float_vector(tau, self.robot.n, 'tau'),
+                                    optional_force(external_force)))
 
     def _stage(self, point, velocity, tau, force):
         """pddot (3 floats, m/s^2) at one RK4 stage: point (3,) array m, velocity, tau (n)
@@ -139,7 +140,7 @@ class PlantSimulator:
         if not self._frictionless:
             friction = self.friction.torque(np.array([rate[0] for rate in rates]))
             tau = [t + f for t, f in zip(tau, friction.tolist())]
-        return _point_acceleration([arm[1:4] for arm in arms], mass, bias, tau, force).tolist()
+        return point_acceleration([arm[1:4] for arm in arms], mass, bias, tau, force).tolist()
 
     def step(self, tau, external_force=None):
         """Advance one step dt with the command ``tau`` (n,) held constant; returns the applied
@@ -152,14 +153,14 @@ class PlantSimulator:
         describes the command even when the step raises."""
         applied, self.limited = self.limit(tau)
         torque = applied.tolist()
-        force = _optional_floats(external_force)
+        force = optional_force(external_force)
         dt, half = self.dt, 0.5 * self.dt
         p, v = self.position.tolist(), self.velocity.tolist()
         measured = self._measured
         if (measured is not None and measured[0] == p and measured[1] == v
                 and self._frictionless):
             rows, mass, bias = measured[2]
-            k1v = _point_acceleration(rows, mass, bias, torque, force).tolist()
+            k1v = point_acceleration(rows, mass, bias, torque, force).tolist()
         else:
             k1v = self._stage(self.position, v, torque, force)
         k2p = [vi + half * ai for vi, ai in zip(v, k1v)]

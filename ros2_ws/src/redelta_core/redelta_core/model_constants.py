@@ -1,0 +1,119 @@
+"""The derived constants of a :class:`redelta_core.Robot`: every quantity its kinematics and
+dynamics use that depends on the robot's parameters only, computed once when the robot is
+built (``Robot.constants``) and never changed.  A variant of a robot (``with_payload``,
+``dataclasses.replace``) is a new Robot with its own constants.
+
+Per-arm arrays have shape (n,); base frame, SI units (docs/model.md, "Conventions").
+"""
+
+from dataclasses import dataclass
+from itertools import combinations
+
+import numpy as np
+
+# Kinetic-energy coefficients of one parallelogram (two rods of mass m_r each), expressed as
+# multiples of m_r:  T_rods = 1/2 PLATFORM |C'|^2 + 1/2 ELBOW |B'|^2 + CROSS (B' . C').
+# Exact: each uniform rod has T = (m_r / 6)(|B'|^2 + |C'|^2 + B' . C'), so two rods give
+# 1/2 (2/3) |B'|^2 + 1/2 (2/3) |C'|^2 + (1/3) B' . C'.
+ROD_COEFFICIENTS = {
+    'exact': {'platform': 2.0 / 3.0, 'elbow': 2.0 / 3.0, 'cross': 1.0 / 3.0},
+    # Classic lumped simplification: half of each rod at the elbow, half at the platform.
+    'lumped': {'platform': 1.0, 'elbow': 1.0, 'cross': 0.0},
+}
+
+
+@dataclass(frozen=True)
+class RobotConstants:
+    """Constants of one robot (see :meth:`of` for each one's equation).
+
+    cos, sin: (n,) of the arm angles a_i.  attachment: (n, 3) d_i = C_i - p, m.
+    kinetic_platform_mass: m_p' = m_p + PLATFORM sum m_r, kg; kinetic_platform_mass_eye: m_p' I.
+    arm_inertia: (n,) I_i' = I_c,i + (m_e,i + ELBOW m_r,i) l1_i^2, kg m^2.
+    cross_mass: (n,) x_i = CROSS m_r,i, kg.
+    gravity_platform_mass: m_p + sum m_r, kg; gravity_platform_force: that times g, N.
+    gravity_arm_mass: (n,) m_c r_c / l1 + m_e + m_r, kg (dV/dq_i = -that g . dB_i/dq_i).
+    triple: the three arms whose base joints span the largest triangle (trilateration).
+    radial_offset: (n,) r_p - r_b, m.  closure_constant: (n,) l1^2 - l2^2, m^2.
+    half_inverse_l1: (n,) 1 / (2 l1), 1/m.  gravity_components: g as 3 floats.
+    radial_directions, vertical_directions: (n, 3) (cos a_i, sin a_i, 0) and (0, 0, 1).
+    point_*: the same per-arm constants as tuples of Python floats for the single-point path
+    (indexing numpy arrays element by element is slow): point_geometry (cos, sin,
+    radial_offset, closure_constant, half_inverse_l1, l1) and point_inertia (arm_inertia,
+    cross_mass, gravity_arm_mass) per arm, point_platform_mass, point_platform_force.
+    """
+
+    cos: np.ndarray
+    sin: np.ndarray
+    attachment: np.ndarray
+    kinetic_platform_mass: float
+    kinetic_platform_mass_eye: np.ndarray
+    arm_inertia: np.ndarray
+    cross_mass: np.ndarray
+    gravity_platform_mass: float
+    gravity_platform_force: np.ndarray
+    gravity_arm_mass: np.ndarray
+    triple: tuple
+    radial_offset: np.ndarray
+    closure_constant: np.ndarray
+    half_inverse_l1: np.ndarray
+    gravity_components: tuple
+    radial_directions: np.ndarray
+    vertical_directions: np.ndarray
+    point_geometry: tuple
+    point_inertia: tuple
+    point_platform_mass: float
+    point_platform_force: tuple
+
+    @classmethod
+    def of(cls, robot):
+        """The constants of ``robot`` (a :class:`redelta_core.Robot`)."""
+        n = robot.n
+        rod = ROD_COEFFICIENTS[robot.rod_model]
+        cos_a, sin_a = np.cos(robot.angles), np.sin(robot.angles)
+        m_r = robot.forearm_rod_mass
+        l1 = robot.upper_arm_length
+        kinetic_platform_mass = robot.platform_mass + rod['platform'] * np.sum(m_r)
+        arm_inertia = robot.upper_arm_inertia + (robot.elbow_mass + rod['elbow'] * m_r) * l1**2
+        cross_mass = rod['cross'] * m_r
+        # Potential energy: V = -g . (m_p p + sum m_c (A + r_c u) + m_e B + m_r (B + C)).
+        gravity_platform_mass = robot.platform_mass + np.sum(m_r)
+        # dV/dq_i = -(m_c r_c / l1 + m_e + m_r) g . dB_i/dq_i.
+        gravity_arm_mass = robot.upper_arm_mass * robot.upper_arm_com / l1 + robot.elbow_mass + m_r
+        radial_offset = robot.platform_radius - robot.base_radius
+        closure_constant = l1**2 - robot.forearm_length**2
+        half_inverse_l1 = 0.5 / l1
+        gravity_platform_force = gravity_platform_mass * robot.gravity
+        return cls(
+            cos=cos_a, sin=sin_a,
+            attachment=np.stack([robot.platform_radius * cos_a, robot.platform_radius * sin_a,
+                                 np.zeros(n)], axis=1),
+            kinetic_platform_mass=kinetic_platform_mass,
+            kinetic_platform_mass_eye=kinetic_platform_mass * np.eye(3),
+            arm_inertia=arm_inertia, cross_mass=cross_mass,
+            gravity_platform_mass=gravity_platform_mass,
+            gravity_platform_force=gravity_platform_force,
+            gravity_arm_mass=gravity_arm_mass,
+            triple=best_triple(cos_a * robot.base_radius, sin_a * robot.base_radius),
+            radial_offset=radial_offset, closure_constant=closure_constant,
+            half_inverse_l1=half_inverse_l1,
+            gravity_components=tuple(float(g) for g in robot.gravity),
+            radial_directions=np.stack([cos_a, sin_a, np.zeros(n)], axis=1),
+            vertical_directions=np.outer(np.ones(n), [0.0, 0.0, 1.0]),
+            point_geometry=tuple(zip(
+                cos_a.tolist(), sin_a.tolist(), np.broadcast_to(radial_offset, n).tolist(),
+                closure_constant.tolist(), half_inverse_l1.tolist(), l1.tolist())),
+            point_inertia=tuple(zip(arm_inertia.tolist(), cross_mass.tolist(),
+                                    gravity_arm_mass.tolist())),
+            point_platform_mass=float(kinetic_platform_mass),
+            point_platform_force=tuple(gravity_platform_force.tolist()))
+
+
+def best_triple(x, y):
+    """Indices of the three base joints (x, y: (n,) m) spanning the largest triangle (the
+    best-conditioned trilateration)."""
+    best, best_area = (0, 1, 2), -1.0
+    for i, j, m in combinations(range(len(x)), 3):
+        area = abs((x[j] - x[i]) * (y[m] - y[i]) - (x[m] - x[i]) * (y[j] - y[i]))
+        if area > best_area + 1e-12:
+            best, best_area = (i, j, m), area
+    return best
