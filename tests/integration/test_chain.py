@@ -198,6 +198,34 @@ def test_ros2_control_commands_are_the_joint_command_ones(nominal, tmp_path_fact
     assert torques_within_limits(run)
 
 
+def test_a_remapped_namespace_moves_the_whole_chain(nominal, tmp_path_factory):
+    """The chain with ``-r __ns:=/line2`` on every node: its topics, services and diagnostics
+    live under /line2, none under the default /delta, and it computes bit for bit what the
+    default one does."""
+    graph = {}
+
+    def look(run, node):
+        if not graph and len(run.raw['pose']) > 100:      # every node is up and stepping
+            graph['topics'] = [name for name, _ in node.get_topic_names_and_types()]
+            graph['services'] = [name for name, _ in node.get_service_names_and_types()]
+    run = run_chain(tmp_path_factory, 'line2', on_node=look, namespace='line2')
+    check_clean(run)
+    assert run.namespace == 'line2'
+    ours = [name for name in graph['topics'] + graph['services']
+            if name.startswith('/delta/') or name.startswith('/line2/')]
+    assert ours and all(name.startswith('/line2/') for name in ours), ours
+    for topic in ('reference', 'wrench_feedforward', 'joint_command', 'joint_states',
+                  'platform_pose'):
+        assert f'/line2/{topic}' in graph['topics'], graph['topics']
+    assert '/line2/plant/set_parameters' in graph['services']
+    assert {name for name in run.diagnostics if name.endswith(('plant', 'distributor'))} == \
+        {'line2/plant', 'line2/distributor'}
+    both = np.all(np.isfinite(nominal.command) & np.isfinite(run.command), axis=1)
+    assert both.mean() > 0.9
+    np.testing.assert_array_equal(nominal.command[both], run.command[both])
+    np.testing.assert_array_equal(nominal.pose[both], run.pose[both])
+
+
 def test_unknown_payload_still_tracks(tmp_path_factory):
     run = run_chain(tmp_path_factory, 'payload', payload=0.5)
     check_clean(run)

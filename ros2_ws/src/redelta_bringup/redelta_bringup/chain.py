@@ -80,19 +80,24 @@ def _value(v):
 
 @dataclass
 class NodeSpec:
-    """One process: executable name, its parameter file and -p overrides."""
+    """One process: executable name, its parameter file and -p overrides; ``namespace``
+    ('': the node's default) is given by remapping (``-r __ns:=``)."""
 
     executable: str
     params_file: Path
     overrides: dict = field(default_factory=dict)
     package: str = 'redelta_nodes'
     label: str = ''
+    namespace: str = ''
 
     def ros_arguments(self):
-        """``--ros-args --params-file FILE -p key:=value ...`` of this node."""
+        """``--ros-args --params-file FILE -p key:=value ... [-r __ns:=/NS]`` of this
+        node."""
         args = ['--ros-args', '--params-file', str(self.params_file)]
         for key, value in self.overrides.items():
             args += ['-p', f'{key}:={_value(value)}']
+        if self.namespace:
+            args += ['-r', f'__ns:=/{self.namespace.strip("/")}']
         return args
 
     def command(self):
@@ -233,12 +238,13 @@ def chain_specs(config, robot, task, cycles=None, method='qp', weighting='energy
                 payload=0.0, plant_robot=None, fail_actuator=-1, fail_time=0.0,
                 lockstep=True, rate=1000.0, start=None, extra=None, max_steps=0,
                 plant_engine='model', command_interface='joint_command',
-                controller_joints=None):
+                controller_joints=None, namespace=''):
     """The four node specs.  ``extra``: {node: {param: value}} more overrides.  ``max_steps``
     (lockstep): the plant stops after that many steps (0: never).  ``plant_engine``: the
     plant's ``engine`` ('model' or 'mujoco').  ``command_interface``: 'joint_command' or
     'ros2_control' (redelta_nodes.command_interface) with the effort controller's
-    ``controller_joints`` (None: the robot YAML's order)."""
+    ``controller_joints`` (None: the robot YAML's order).  ``namespace``: the chain's
+    ('': the nodes' default, redelta_nodes.common.DEFAULT_NAMESPACE)."""
     config = Path(config)
     sim = {'use_sim_time': lockstep}
     specs = {
@@ -267,7 +273,8 @@ def chain_specs(config, robot, task, cycles=None, method='qp', weighting='energy
         specs['plant']['initial_position'] = [float(x) for x in start]
     for node, more in (extra or {}).items():
         specs[node].update(more)
-    return [NodeSpec(name, config / 'nodes' / f'{name}.yaml', specs[name]) for name in NODES]
+    return [NodeSpec(name, config / 'nodes' / f'{name}.yaml', specs[name],
+                     namespace=namespace) for name in NODES]
 
 
 # The start-up gates of the lockstep chain that count the readers of a per-step topic.
@@ -315,6 +322,10 @@ class ChainRun:
         if layout not in LAYOUTS:
             raise ValueError(f'layout: expected one of {sorted(LAYOUTS)}, got {layout!r}')
         self.layout = layout
+        # the monitor joins the chain's namespace (that of its nodes)
+        from redelta_nodes.common import DEFAULT_NAMESPACE
+        self.namespace = next((spec.namespace.strip('/') for spec in specs if spec.namespace),
+                              DEFAULT_NAMESPACE)
         self.priority = priority
         self.cpus = dict(cpus or {})
         self.specs = specs
@@ -367,7 +378,7 @@ class ChainRun:
         from sensor_msgs.msg import JointState
         from trajectory_msgs.msg import MultiDOFJointTrajectory
         from redelta_nodes import qos
-        node = Node('demo_monitor', namespace='delta')
+        node = Node('demo_monitor', namespace=self.namespace)
         self.raw = {'pose': [], 'reference': [], 'command': [], 'state': []}
         self.types = {'pose': PoseStamped, 'reference': MultiDOFJointTrajectory,
                       'command': JointState, 'state': JointState}

@@ -4,7 +4,7 @@ actuators and parameters.
 
     from redelta_bringup.commander import DeltaCommander, TaskResult
 
-    delta = DeltaCommander()                              # namespace '/delta'
+    delta = DeltaCommander()                              # the nodes' namespace
     delta.wait_until_ready()
     if delta.go_to([0.05, 0.0, -0.80]):                   # False: refused (see result())
         while not delta.is_task_complete():
@@ -58,12 +58,13 @@ class TaskResult:
 
 
 class DeltaCommander:
-    """A client of the chain in ``namespace``.  ``robot``: the robot YAML (path or topology
+    """A client of the chain in ``namespace`` (None: the nodes' default,
+    redelta_nodes.common.DEFAULT_NAMESPACE).  ``robot``: the robot YAML (path or topology
     name) whose forward kinematics turn ``joint_states`` into the platform position when no
     ``platform_pose`` comes (a real robot); ``state_topic``: where the joint states are
     (``joint_states`` in the namespace, or ``/joint_states`` over ros2_control)."""
 
-    def __init__(self, namespace: str = '/delta', node_name: str = 'redelta_commander',
+    def __init__(self, namespace: Optional[str] = None, node_name: str = 'redelta_commander',
                  robot: Optional[str] = None, state_topic: str = 'joint_states'):
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
@@ -72,7 +73,8 @@ class DeltaCommander:
         from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
         from sensor_msgs.msg import JointState
         from redelta_nodes import qos
-        self.namespace = '/' + namespace.strip('/')
+        from redelta_nodes.common import DEFAULT_NAMESPACE
+        self.namespace = '/' + (DEFAULT_NAMESPACE if namespace is None else namespace).strip('/')
         self.context = rclpy.Context()
         self.context.init()
         self.node = rclpy.create_node(node_name, namespace=self.namespace,

@@ -61,6 +61,8 @@ def parse_args(argv):
     parser.add_argument('--plant-engine', default='model', choices=('model', 'mujoco'),
                         help="the plant's simulator: redelta_core's model or the linkage in "
                         'MuJoCo (docs/mujoco.md)')
+    parser.add_argument('--namespace', default='',
+                        help="the chain's namespace (default: the nodes' own, /delta)")
     parser.add_argument('--layout', default=DEFAULT_LAYOUT, choices=sorted(LAYOUTS),
                         help='which nodes share a process (docs/nodes.md, "Process layouts"; '
                         f'default {DEFAULT_LAYOUT})')
@@ -91,18 +93,20 @@ def node_specs(args, config, robot_path, task_path, start, steps, interface):
                         args.weighting, args.payload, fail_actuator=args.fail_actuator,
                         fail_time=args.fail_time, start=start, max_steps=steps,
                         plant_engine=args.plant_engine, command_interface=interface.kind,
-                        controller_joints=interface.joints)
+                        controller_joints=interface.joints, namespace=args.namespace)
     if not args.no_visualizer:
         specs.append(NodeSpec('visualizer', config / 'nodes' / 'visualizer.yaml',
                               {'robot': str(robot_path), 'lockstep': True,
-                               'use_sim_time': True, **interface_overrides(interface)}))
+                               'use_sim_time': True, **interface_overrides(interface)},
+                              namespace=args.namespace))
     if not args.no_bag:
         specs = wait_for_a_recorder(specs)
         recorder = {'output': str(Path(args.output) / 'bag'), 'use_sim_time': True}
         if interface.ros2_control:      # the controller's topics are outside the namespace
             recorder['include_topics'] = ['/clock', '/diagnostics', interface.state_topic,
                                           interface.command_topic]
-        specs.insert(0, NodeSpec('recorder', config / 'nodes' / 'recorder.yaml', recorder))
+        specs.insert(0, NodeSpec('recorder', config / 'nodes' / 'recorder.yaml', recorder,
+                                 namespace=args.namespace))
     return specs
 
 

@@ -15,6 +15,10 @@ from . import qos
 from .parameters import Spec, StartupError, one_of
 
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
+# The namespace of every redelta node started without one: `--ros-args -r __ns:=/other`
+# (or a launch file's namespace) moves a node, its relative topics and its services.
+DEFAULT_NAMESPACE = 'delta'
+
 STEADY = Clock(clock_type=ClockType.STEADY_TIME)
 
 

@@ -58,8 +58,8 @@ from redelta_core.distribution import DistributionStatus, TorqueDistributor
 
 from . import qos
 from .command_interface import CommandInterface, interface_specs
-from .common import (ERROR, STEADY, WARN, Diagnostics, DropCounter, ThrottledLog,
-                     executor_spec, run_node)
+from .common import (DEFAULT_NAMESPACE, ERROR, STEADY, WARN, Diagnostics, DropCounter,
+                     ThrottledLog, executor_spec, run_node)
 from .conversions import MessageError, loop_residual_problem, stamp_problem
 from .node_base import ControlNode, PublisherWatch
 from .parameters import ParameterSet, Spec, StartupError, load_robot_parameter, one_of
@@ -145,7 +145,7 @@ class DistributorNode(ControlNode):
     def __init__(self, **node_options):
         """``node_options``: rclpy Node keyword arguments (``cli_args`` of this node in a
         shared process, see :mod:`redelta_nodes.container`)."""
-        super().__init__('distributor', namespace='delta', **node_options)
+        super().__init__('distributor', namespace=DEFAULT_NAMESPACE, **node_options)
         self.params = ParameterSet(self, parameter_specs(), self._on_change)
         prm = self.params
         self.robot = load_robot_parameter(prm['robot'], prm['payload_mass'])

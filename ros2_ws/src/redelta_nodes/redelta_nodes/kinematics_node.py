@@ -16,7 +16,7 @@ from trajectory_msgs.msg import MultiDOFJointTrajectory
 from redelta_core import UnreachableError
 
 from . import qos
-from .common import STEADY, Diagnostics, DropCounter, executor_spec, run_node
+from .common import DEFAULT_NAMESPACE, STEADY, Diagnostics, DropCounter, executor_spec, run_node
 from .conversions import MessageError
 from .node_base import ControlNode, PublisherWatch
 from .parameters import ParameterSet, Spec, load_robot_parameter
@@ -39,7 +39,7 @@ class KinematicsNode(ControlNode):
     def __init__(self, **node_options):
         """``node_options``: rclpy Node keyword arguments (``cli_args`` of this node in a
         shared process, see :mod:`redelta_nodes.container`)."""
-        super().__init__('kinematics', namespace='delta', **node_options)
+        super().__init__('kinematics', namespace=DEFAULT_NAMESPACE, **node_options)
         self.params = ParameterSet(self, parameter_specs())
         self.robot = load_robot_parameter(self.params['robot'], self.params['payload_mass'])
         self.lockstep = self.params['lockstep']

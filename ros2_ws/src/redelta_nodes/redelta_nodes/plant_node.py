@@ -46,8 +46,8 @@ from redelta_core.simulation import Friction, PlantSimulator, SafeStop
 
 from . import qos
 from .command_interface import CommandInterface, interface_specs
-from .common import (ERROR, OK, STEADY, WARN, Diagnostics, DropCounter, ThrottledLog,
-                     executor_spec, run_node)
+from .common import (DEFAULT_NAMESPACE, ERROR, OK, STEADY, WARN, Diagnostics, DropCounter,
+                     ThrottledLog, executor_spec, run_node)
 from .conversions import MessageError, ns_to_stamp, read_wrench, stamp_problem
 from .node_base import ControlNode, PublisherWatch
 from .parameters import (ParameterSet, Spec, StartupError, finite_vector,
@@ -122,7 +122,7 @@ class PlantNode(ControlNode):
     def __init__(self, **node_options):
         """``node_options``: rclpy Node keyword arguments (``cli_args`` of this node in a
         shared process, see :mod:`redelta_nodes.container`)."""
-        super().__init__('plant', namespace='delta', **node_options)
+        super().__init__('plant', namespace=DEFAULT_NAMESPACE, **node_options)
         self.params = ParameterSet(self, parameter_specs(), self._on_change)
         prm = self.params
         if self.get_parameter('use_sim_time').value:

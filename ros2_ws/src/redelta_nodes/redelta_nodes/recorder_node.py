@@ -38,7 +38,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from redelta_core.bags import STORAGES, BagError, BagWriter
 from redelta_nodes.bag_support import UnknownTypeError, bag_qos, message_class
-from redelta_nodes.common import init_ros
+from redelta_nodes.common import DEFAULT_NAMESPACE, init_ros
 from redelta_nodes.node_base import ControlNode
 from redelta_nodes.parameters import ParameterSet, Spec, StartupError, one_of
 
@@ -110,7 +110,7 @@ class RecorderNode(ControlNode):
     def __init__(self):
         # No parameter services: fewer entities in every executor wake-up (all parameters are
         # read-only anyway).
-        super().__init__('recorder', namespace='delta', start_parameter_services=False)
+        super().__init__('recorder', namespace=DEFAULT_NAMESPACE, start_parameter_services=False)
         p = dict(ParameterSet(self, parameter_specs()).values)
         self._check(p)
         self.params = p

@@ -36,7 +36,7 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from redelta_core.bags import BagError, BagReader, playback_schedule, released_until
 from redelta_nodes.bag_support import UnknownTypeError, message_class, replay_qos
-from redelta_nodes.common import init_ros
+from redelta_nodes.common import DEFAULT_NAMESPACE, init_ros
 from redelta_nodes.node_base import ControlNode
 from redelta_nodes.parameters import ParameterSet, Spec, StartupError, one_of
 
@@ -87,7 +87,7 @@ class ReplayNode(ControlNode):
     """Bag replay (see module docstring)."""
 
     def __init__(self):
-        super().__init__('replay', namespace='delta')
+        super().__init__('replay', namespace=DEFAULT_NAMESPACE)
         p = dict(ParameterSet(self, parameter_specs()).values)
         self.params = p
         self.use_sim_time = bool(self.get_parameter('use_sim_time').value)

@@ -46,7 +46,7 @@ from redelta_core.trajectory import (MotionLimits, MotionPlan, TrajectoryError, 
 
 from . import qos
 from .command_interface import CommandInterface, interface_specs
-from .common import (OK, STEADY, WARN, Diagnostics, DropCounter, ThrottledLog,
+from .common import (DEFAULT_NAMESPACE, OK, STEADY, WARN, Diagnostics, DropCounter, ThrottledLog,
                      executor_spec, run_node)
 from .conversions import (MessageError, loop_residual_problem, read_point, stamp_ns,
                           stamp_problem)
@@ -118,7 +118,7 @@ class TrajectoryNode(ControlNode):
     def __init__(self, **node_options):
         """``node_options``: rclpy Node keyword arguments (``cli_args`` of this node in a
         shared process, see :mod:`redelta_nodes.container`)."""
-        super().__init__('trajectory', namespace='delta', **node_options)
+        super().__init__('trajectory', namespace=DEFAULT_NAMESPACE, **node_options)
         self.params = ParameterSet(self, parameter_specs(), self._on_change)
         prm = self.params
         self.robot = load_robot_parameter(prm['robot'])

@@ -38,7 +38,7 @@ from redelta_core.linkage import linkage, passive_joint_angles, passive_joint_na
 
 from . import qos
 from .command_interface import CommandInterface, interface_specs
-from .common import STEADY, Diagnostics, DropCounter, executor_spec, run_node
+from .common import DEFAULT_NAMESPACE, STEADY, Diagnostics, DropCounter, executor_spec, run_node
 from .conversions import MessageError, loop_residual_problem
 from .node_base import ControlNode
 from .parameters import ParameterSet, Spec, load_robot_parameter
@@ -86,7 +86,7 @@ def _points(array):
 
 class VisualizerNode(ControlNode):
     def __init__(self, **node_options):
-        super().__init__('visualizer', namespace='delta', **node_options)
+        super().__init__('visualizer', namespace=DEFAULT_NAMESPACE, **node_options)
         self.params = ParameterSet(self, parameter_specs())
         prm = self.params
         self.robot = load_robot_parameter(prm['robot'])
