@@ -94,7 +94,7 @@ def test_goals_tasks_parameters_and_status(chain):
 def test_the_commander_example_drives_the_chain(chain):
     import runpy
     from conftest import REPO
-    example = runpy.run_path(str(REPO / 'examples' / '04_commander.py'))
+    example = runpy.run_path(str(REPO / 'examples' / '05_commander.py'))
     example['main']([])
     for process in chain:
         assert process.alive(), process.output()[-2000:]

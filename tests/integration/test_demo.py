@@ -41,3 +41,16 @@ def test_demo_over_ros2_control_records_the_controller_topics_and_the_markers(tm
     assert counts['/delta/markers'] > 0
     assert types['/delta/markers'] == 'visualization_msgs/msg/MarkerArray'
     assert np.isfinite(report['real_time_factor'])
+    # examples/06 reads the same figures from the bag alone
+    example = subprocess.run([sys.executable, str(REPO / 'examples' / '06_bag.py'),
+                              str(out / 'bag')], cwd=REPO, capture_output=True, text=True,
+                             timeout=300)
+    assert example.returncode == 0, example.stdout + example.stderr
+    lines = example.stdout.splitlines()
+    tracking = next(line for line in lines if line.startswith('tracking over'))
+    max_mm = float(tracking.split('max ')[1].split()[0])
+    assert abs(max_mm - report['tracking_error_max_mm']) < 1e-4, (tracking, report)
+    peaks = next(line for line in lines if line.startswith('peak applied torque'))
+    assert '(/joint_states)' in peaks
+    ratios = [float(part.split()[-1]) for part in peaks.split(': ')[1].split(', ')]
+    assert len(ratios) == 4 and 0.0 < max(ratios) <= 1.0, peaks

@@ -1,8 +1,8 @@
-"""02: split one platform wrench over four unequal motors (4n-1: 100, 10, 100, 10 N m): the
+"""03: split one platform wrench over four unequal motors (4n-1: 100, 10, 100, 10 N m): the
 energy-optimal QP meets it within every limit; the pseudo-inverse overloads the small
 motors, is clipped to their limits (saturated) and misses the wrench.
 
-    python examples/02_torque_distribution.py
+    python examples/03_torque_distribution.py
 """
 
 from pathlib import Path

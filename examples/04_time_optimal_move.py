@@ -1,7 +1,7 @@
-"""03: the fastest pick-and-place move the motors allow, for a 3-arm and a 4-arm robot with
+"""04: the fastest pick-and-place move the motors allow, for a 3-arm and a 4-arm robot with
 the same motors (TOPP-RA on the exact torque polytope, docs/model.md).
 
-    python examples/03_time_optimal_move.py
+    python examples/04_time_optimal_move.py
 """
 
 from pathlib import Path

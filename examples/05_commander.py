@@ -1,8 +1,8 @@
-"""04: drive a running chain from Python (redelta_bringup.commander): waypoints, a refused
+"""05: drive a running chain from Python (redelta_bringup.commander): waypoints, a refused
 goal, a parameter, the status.  Start the chain first (README, "Run the nodes by hand"),
 then
 
-    python examples/04_commander.py [--namespace /delta]
+    python examples/05_commander.py [--namespace /delta]
 """
 
 import argparse
@@ -12,9 +12,10 @@ import numpy as np
 from redelta_bringup.commander import DeltaCommander
 
 
-def main(argv=None, namespace='/delta'):
+def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument('--namespace', default=namespace)
+    parser.add_argument('--namespace', default=None,
+                        help="the chain's (default: the nodes' default, /delta)")
     args = parser.parse_args(argv)
     with DeltaCommander(args.namespace) as delta:
         delta.wait_until_ready()
