@@ -55,8 +55,14 @@ bench: setup
 docs: setup
 	$(ENV) python -m redelta_nodes.parameter_docs docs/nodes.md docs/bags.md
 
+# flake8 everywhere; each package's pep257 and licence checks (redelta_lint, as its colcon
+# test runs them); mypy on the public API (mypy.ini)
 lint: setup
 	$(VENV)/bin/flake8 --max-line-length 99 $(WS)/src tests bench examples
+	$(ENV) python -m redelta_lint $(WS)/src/redelta_*
+	$(ENV) mypy -m redelta_core.robot -m redelta_core.kinematics -m redelta_core.dynamics \
+	  -m redelta_core.point_model -m redelta_core.distribution -m redelta_core.capability \
+	  -m redelta_bringup.commander
 
 clean:
 	rm -rf $(WS)/build $(WS)/install $(WS)/log

@@ -21,6 +21,7 @@
        without rosbag2). -->
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>redelta_lint</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

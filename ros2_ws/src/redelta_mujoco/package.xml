@@ -17,6 +17,7 @@
        docker/Dockerfile installs it): mujoco. -->
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>redelta_lint</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -25,6 +25,7 @@
   <exec_depend>rcl_interfaces</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>redelta_lint</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -1,3 +1,5 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
 """Launch the redelta node chain (trajectory, kinematics, distributor, plant) in /delta.
 
     ros2 launch redelta_bringup chain.launch.py [robot:=<yaml>] [plant_robot:=<yaml>]

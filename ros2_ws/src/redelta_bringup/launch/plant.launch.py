@@ -1,7 +1,11 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
 """Launch the simulated plant alone (e.g. to drive it from your own controller).
 
     ros2 launch redelta_bringup plant.launch.py [robot:=4n-3] [lockstep:=true]
         [payload:=0.0] [namespace:=delta]
+
+The parameters come from config/nodes/plant.yaml, these arguments override them.
 """
 
 from launch import LaunchDescription

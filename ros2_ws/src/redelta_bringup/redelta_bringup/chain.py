@@ -1,3 +1,5 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
 """Run the redelta node chain as separate processes and record it from a monitor node.
 
 :class:`ChainRun` starts the installed executables (lib/redelta_nodes/<exe>, what ``ros2 run``
@@ -34,7 +36,8 @@ def isolate_ros_environment(env=None):
 
     The default lies in 215..231 (clear of Linux's ephemeral ports, and of the 10..209 the test
     suite uses in tests/conftest.py),
-    so a demo and a test run on one machine never see each other's topics."""
+    so a demo and a test run on one machine never see each other's topics.
+    """
     env = os.environ if env is None else env
     env.setdefault('ROS_DOMAIN_ID', str(215 + os.getpid() % 17))
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
@@ -43,7 +46,8 @@ def isolate_ros_environment(env=None):
 
 def find_executable(name, package='redelta_nodes'):
     """lib/<package>/<name> in the first prefix of AMENT_PREFIX_PATH that has it (ros2 run's
-    rule), else in the repository's ros2_ws/install."""
+    rule), else in the repository's ros2_ws/install.
+    """
     prefixes = [p for p in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p]
     repo_install = Path(__file__).resolve().parents[4] / 'ros2_ws' / 'install' / package
     for prefix in prefixes + [str(repo_install)]:
@@ -81,7 +85,8 @@ def _value(v):
 @dataclass
 class NodeSpec:
     """One process: executable name, its parameter file and -p overrides; ``namespace``
-    ('': the node's default) is given by remapping (``-r __ns:=``)."""
+    ('': the node's default) is given by remapping (``-r __ns:=``).
+    """
 
     executable: str
     params_file: Path
@@ -92,7 +97,8 @@ class NodeSpec:
 
     def ros_arguments(self):
         """``--ros-args --params-file FILE -p key:=value ... [-r __ns:=/NS]`` of this
-        node."""
+        node.
+        """
         args = ['--ros-args', '--params-file', str(self.params_file)]
         for key, value in self.overrides.items():
             args += ['-p', f'{key}:={_value(value)}']
@@ -106,7 +112,8 @@ class NodeSpec:
 
 def fifo_permitted():
     """Whether this process may start children under SCHED_FIFO (``chrt -f``): root, or
-    CAP_SYS_NICE, or an rtprio limit."""
+    CAP_SYS_NICE, or an rtprio limit.
+    """
     import shutil
     if shutil.which('chrt') is None:
         return False
@@ -127,7 +134,8 @@ def scheduled(command, priority=None, cpus=None):
 
 def container_command(specs):
     """The command that runs the nodes of ``specs`` in one process (redelta_nodes/container),
-    each with its own parameter file and overrides."""
+    each with its own parameter file and overrides.
+    """
     cmd = [str(find_executable('container'))]
     for spec in specs:
         cmd += ['--node', spec.executable] + spec.ros_arguments()
@@ -149,7 +157,8 @@ class NodeProcess:
     """One node as a child process in a session of its own; stdout and stderr go to
     ``log_path``.  ``command``: the executable and its arguments (``NodeSpec.command()``).
     :meth:`stop` sends SIGINT (rclpy's clean shutdown), then SIGKILL to the process group.
-    Shared by :class:`ChainRun`, the demo and the node tests (tests/ros_support.py)."""
+    Shared by :class:`ChainRun`, the demo and the node tests (tests/ros_support.py).
+    """
 
     def __init__(self, command, log_path, label, env=None, cwd=None):
         self.command = [str(c) for c in command]
@@ -217,7 +226,8 @@ class NodeProcess:
 
     def cpu_seconds(self):
         """CPU time (user + system, s) the process has used so far, from /proc (Linux);
-        None when it cannot be read (not started, already reaped, not Linux)."""
+        None when it cannot be read (not started, already reaped, not Linux).
+        """
         if self.process is None:
             return None
         try:
@@ -244,7 +254,8 @@ def chain_specs(config, robot, task, cycles=None, method='qp', weighting='energy
     plant's ``engine`` ('model' or 'mujoco').  ``command_interface``: 'joint_command' or
     'ros2_control' (redelta_nodes.command_interface) with the effort controller's
     ``controller_joints`` (None: the robot YAML's order).  ``namespace``: the chain's
-    ('': the nodes' default, redelta_nodes.common.DEFAULT_NAMESPACE)."""
+    ('': the nodes' default, redelta_nodes.common.DEFAULT_NAMESPACE).
+    """
     config = Path(config)
     sim = {'use_sim_time': lockstep}
     specs = {
@@ -285,7 +296,8 @@ _READER_GATES = {'plant': ('wait_for_subscribers', 'wait_for_pose_subscribers'),
 def wait_for_a_recorder(specs):
     """``specs`` (new NodeSpecs, the given ones unchanged) whose plant and distributor also
     wait for a recorder: one more reader of joint_states, platform_pose and joint_command
-    before step 0, so that a bag recorder loses nothing to discovery."""
+    before step 0, so that a bag recorder loses nothing to discovery.
+    """
     return [replace(spec, overrides={**spec.overrides, **{
         key: spec.overrides[key] + 1 for key in _READER_GATES.get(spec.executable, ())}})
         for spec in specs]
@@ -371,7 +383,8 @@ class ChainRun:
 
     def _make_monitor(self):
         """The recording node: raw (serialized) subscriptions so that the callbacks stay cheap
-        at 1 kHz; the samples are deserialized after the run (:meth:`_decode`)."""
+        at 1 kHz; the samples are deserialized after the run (:meth:`_decode`).
+        """
         from diagnostic_msgs.msg import DiagnosticArray
         from geometry_msgs.msg import PoseStamped
         from rclpy.node import Node
@@ -448,7 +461,8 @@ class ChainRun:
 
     def _values_of(self, kind, msg):
         """The recorded numbers of a message: the position (3,) of a pose or reference, the
-        effort (n,) of a command or state; None when malformed."""
+        effort (n,) of a command or state; None when malformed.
+        """
         if kind == 'pose':
             p = msg.pose.position
             return (p.x, p.y, p.z)
@@ -469,7 +483,8 @@ class ChainRun:
         ``series`` ({kind: [(stamp ns, values)]}, every sample in arrival order: real-time
         stamps are wall-clock times, no step index).  Samples that are no valid CDR (a hostile
         peer may publish any bytes) are counted in ``undecodable`` and skipped, as are the
-        messages the hostile peer marks (hostile_peer.is_hostile) and malformed ones."""
+        messages the hostile peer marks (hostile_peer.is_hostile) and malformed ones.
+        """
         from rclpy.serialization import deserialize_message
         self.undecodable = 0
         self.series = {kind: [] for kind in self.raw}
@@ -506,7 +521,8 @@ class ChainRun:
 
     def _decode_by_interface(self, kind, samples):
         """ros2_control: states by joint name, commands unstamped (in lockstep the i-th one
-        is the command of step i: the plant takes one per state)."""
+        is the command of step i: the plant takes one per state).
+        """
         from redelta_nodes.conversions import MessageError
         reader = (self.interface.command_input() if kind == 'command'
                   else self.interface.state_input(('position', 'effort')))
@@ -535,7 +551,8 @@ class ChainRun:
     # ------------------------------------------------------------------ run
     def process_groups(self):
         """[(label, [NodeSpec])]: the processes of ``layout``, a shared one labelled with its
-        nodes' labels joined by '+'."""
+        nodes' labels joined by '+'.
+        """
         by_label = {spec.label or spec.executable: spec for spec in self.specs}
         groups, grouped = [], set()
         for names in LAYOUTS[self.layout]:
@@ -652,7 +669,8 @@ class ChainRun:
 
     def _cpu_seconds(self):
         """CPU time (user + system, s) of every node process and of this one (the monitor),
-        from /proc (Linux); {} where it cannot be read."""
+        from /proc (Linux); {} where it cannot be read.
+        """
         out = {}
         for proc in self.processes:
             seconds = proc.cpu_seconds()
@@ -663,7 +681,8 @@ class ChainRun:
 
     def cpu_per_step(self):
         """CPU milliseconds each process spent per simulated step between the first and the
-        last recorded pose (lockstep), {label: ms}; {} if not measured."""
+        last recorded pose (lockstep), {label: ms}; {} if not measured.
+        """
         first, last = self.cpu.get('first_pose'), self.cpu.get('last_pose')
         if not first or not last or self.steps <= 0:
             return {}
@@ -671,7 +690,8 @@ class ChainRun:
 
     def cpu_per_wall_second(self):
         """CPU seconds each process used per second of wall time from the first recorded pose
-        to the end of the recording, {label: s/s}; {} if not measured."""
+        to the end of the recording, {label: s/s}; {} if not measured.
+        """
         first, last = self.cpu.get('first_pose'), self.cpu.get('end')
         wall = self.wall.get('end', 0.0) - (self.wall.get('first_pose') or 0.0)
         if not first or not last or wall <= 0.0 or self.wall.get('first_pose') is None:

@@ -1,3 +1,5 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
 """A small Python API that drives a running redelta chain, as nav2_simple_commander does for
 Nav2: goals and waypoint tasks with their result, the nodes' status, the distribution, failed
 actuators and parameters.
@@ -26,7 +28,7 @@ wait has a timeout and raises TimeoutError naming what it waited for.
 """
 
 import time
-from typing import Dict, Optional, Sequence
+from typing import Any, Dict, Optional, Sequence
 
 import numpy as np
 
@@ -41,7 +43,8 @@ class GoalRejected(RuntimeError):
 class TaskResult:
     """How a task ended: ``status`` one of REACHED, REJECTED, TIMEOUT (or RUNNING while it
     goes on), ``reason`` the trajectory's words for a rejection, ``position`` (3,) m where
-    the platform was at the end."""
+    the platform was at the end.
+    """
 
     RUNNING, REACHED, REJECTED, TIMEOUT = 'running', 'reached', 'rejected', 'timeout'
 
@@ -62,7 +65,8 @@ class DeltaCommander:
     redelta_nodes.common.DEFAULT_NAMESPACE).  ``robot``: the robot YAML (path or topology
     name) whose forward kinematics turn ``joint_states`` into the platform position when no
     ``platform_pose`` comes (a real robot); ``state_topic``: where the joint states are
-    (``joint_states`` in the namespace, or ``/joint_states`` over ros2_control)."""
+    (``joint_states`` in the namespace, or ``/joint_states`` over ros2_control).
+    """
 
     def __init__(self, namespace: Optional[str] = None, node_name: str = 'redelta_commander',
                  robot: Optional[str] = None, state_topic: str = 'joint_states'):
@@ -99,8 +103,9 @@ class DeltaCommander:
         self.node.create_subscription(PoseStamped, 'platform_pose', self._on_pose, latest)
         if self.robot is not None:
             self.node.create_subscription(JointState, state_topic, self._on_state, latest)
-        self._clients = {}
-        self._task = None           # the waypoints to go, tolerance, dwell, deadline, ...
+        self._clients: Dict[str, Any] = {}
+        # the waypoints to go, tolerance, dwell, deadline, ...
+        self._task: Optional[Dict[str, Any]] = None
         self._result = TaskResult(TaskResult.REACHED)
 
     # ------------------------------------------------------------------ lifetime
@@ -138,7 +143,8 @@ class DeltaCommander:
 
     def spin_until(self, predicate, timeout: float, what: str):
         """Spin until ``predicate()`` gives something other than None or False; TimeoutError
-        naming ``what`` after ``timeout`` s.  Returns that value."""
+        naming ``what`` after ``timeout`` s.  Returns that value.
+        """
         deadline = time.monotonic() + timeout
         while True:
             value = predicate()
@@ -153,7 +159,8 @@ class DeltaCommander:
     def status(self, node: str, timeout: float = 5.0, fresh: bool = True) -> dict:
         """The /diagnostics values of ``node`` ('trajectory', 'distributor', 'plant',
         'kinematics', ...), as strings keyed by name (docs/nodes.md): with ``fresh`` one taken
-        after the call (the nodes report every 0.5 s), else the newest one heard."""
+        after the call (the nodes report every 0.5 s), else the newest one heard.
+        """
         self._fresh_statuses([node], timeout, fresh)
         return dict(self.statuses[node]['values'])
 
@@ -165,7 +172,8 @@ class DeltaCommander:
 
     def wait_until_ready(self, timeout: float = 30.0, nodes: Sequence[str] = NODES):
         """Until every node of ``nodes`` has reported and the trajectory has started (it
-        knows the measured pose, so it takes goals)."""
+        knows the measured pose, so it takes goals).
+        """
         self._fresh_statuses(list(nodes), timeout, fresh=False)
         self.spin_until(lambda: self.statuses['trajectory']['values'].get('started')
                         == 'True' or None, timeout, 'trajectory started')
@@ -173,7 +181,8 @@ class DeltaCommander:
     def position(self, timeout: float = 5.0) -> np.ndarray:
         """The platform position (3,) m, base frame, from a sample that arrives after the
         call: the plant's ``platform_pose`` or, with ``robot``, the forward kinematics of the
-        joint state."""
+        joint state.
+        """
         if self.robot is not None:
             self._state = None
             msg = self.spin_until(lambda: self._state, timeout, 'joint_states')
@@ -190,17 +199,17 @@ class DeltaCommander:
 
     def joint_states(self, timeout: float = 5.0):
         """The newest joint state as {'name', 'position', 'velocity', 'effort'} (lists,
-        rad, rad/s, N m), from a sample that arrives after the call."""
+        rad, rad/s, N m), from a sample that arrives after the call.
+        """
         from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
         from sensor_msgs.msg import JointState
         if not hasattr(self, '_state_sub'):
+            self._state_sub: Any = None     # with a robot: subscribed at construction
             if self.robot is None:
                 self._state_sub = self.node.create_subscription(
                     JointState, 'joint_states', self._on_state,
                     QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                                reliability=ReliabilityPolicy.RELIABLE))
-            else:
-                self._state_sub = None      # subscribed at construction
         self._state = None
         msg = self.spin_until(lambda: self._state, timeout, 'joint_states')
         return {'name': list(msg.name), 'position': list(msg.position),
@@ -208,7 +217,8 @@ class DeltaCommander:
 
     def diagnostics(self, timeout: float = 5.0) -> Dict[str, dict]:
         """{node: /diagnostics values} of every node heard, those of the four chain nodes
-        taken after the call."""
+        taken after the call.
+        """
         self._fresh_statuses(NODES, timeout)
         return {name: dict(entry['values']) for name, entry in self.statuses.items()}
 
@@ -218,7 +228,8 @@ class DeltaCommander:
         """Send ``point`` (3,) m, base frame, as a goal and wait for the trajectory's answer:
         True once accepted (then :meth:`is_task_complete` until the platform is within
         ``tolerance`` m of it, at most ``timeout`` s), False if refused (:meth:`result`
-        holds the node's reason)."""
+        holds the node's reason).
+        """
         self._task = None
         point = self._checked(point)
         accepted, reason = self._send_goal(point)
@@ -235,18 +246,21 @@ class DeltaCommander:
                tolerance: float = 1e-3, timeout: float = 30.0) -> bool:
         """Visit ``waypoints`` (k, 3) m in order, resting ``dwell`` s at each: each is sent as
         a goal once the platform reached the one before (:meth:`is_task_complete` drives
-        it; ``timeout`` s per waypoint).  False if the first is refused."""
+        it; ``timeout`` s per waypoint).  False if the first is refused.
+        """
         points = [self._checked(p) for p in waypoints]
         if not points:
             raise ValueError('waypoints: expected at least one point')
         if not self.go_to(points[0], tolerance, timeout):
             return False
+        assert self._task is not None       # go_to set it
         self._task.update(waypoints=points[1:], dwell=float(dwell))
         return True
 
     def is_task_complete(self) -> bool:
         """Spin a little and tell whether the task of :meth:`go_to` / :meth:`follow` ended
-        (reached, rejected or timed out: :meth:`result`)."""
+        (reached, rejected or timed out: :meth:`result`).
+        """
         task = self._task
         if task is None:
             return True
@@ -319,7 +333,8 @@ class DeltaCommander:
                            tolerance: float = 1e-3, timeout: float = 30.0) -> np.ndarray:
         """Block until the task ends; returns the platform position if it reached its
         target, raises GoalRejected or TimeoutError otherwise.  With ``point`` and no task
-        running: until the platform is within ``tolerance`` m of ``point``."""
+        running: until the platform is within ``tolerance`` m of ``point``.
+        """
         if self._task is None and point is not None:
             self._task = {'waypoints': [], 'target': self._checked(point),
                           'tolerance': tolerance, 'dwell': 0.0, 'timeout': timeout,
@@ -335,7 +350,8 @@ class DeltaCommander:
 
     def resume(self, timeout: float = 10.0) -> str:
         """Call the trajectory's ``resume`` service (the task from where a hold interrupted
-        it); returns its message, RuntimeError with it when the node refused."""
+        it); returns its message, RuntimeError with it when the node refused.
+        """
         from std_srvs.srv import Trigger
         response = self._call(Trigger, 'resume', Trigger.Request(), timeout)
         if not response.success:
@@ -345,7 +361,8 @@ class DeltaCommander:
     # ------------------------------------------------------------------ parameters
     def set_parameters(self, node: str, timeout: float = 10.0, **values):
         """Set parameters of ``node`` at run time, all or none (the nodes apply a request
-        atomically); ValueError with the node's reasons when refused."""
+        atomically); ValueError with the node's reasons when refused.
+        """
         from rcl_interfaces.srv import SetParametersAtomically
         from rclpy.parameter import Parameter
         request = SetParametersAtomically.Request(parameters=[
@@ -365,17 +382,20 @@ class DeltaCommander:
 
     def set_distribution(self, method: str = 'qp', weighting: str = 'energy'):
         """The distributor's ``method`` ('qp' or 'pinv') and ``weighting`` ('energy' or
-        'capacity'), set at run time."""
+        'capacity'), set at run time.
+        """
         self.set_parameters('distributor', method=method, weighting=weighting)
 
     def disable_actuators(self, indices: Sequence[int]):
         """Tell the distributor to command zero on ``indices`` and share their load over the
-        others (it refuses to leave fewer than 3 arms); [] enables every arm again."""
+        others (it refuses to leave fewer than 3 arms); [] enables every arm again.
+        """
         self.set_parameters('distributor', disabled_actuators=[int(i) for i in indices])
 
     def inject_failure(self, *indices: int):
         """Make the simulated plant's actuators ``indices`` produce no torque (its
-        ``failed_actuators``; none: repair all).  The distributor detects it by itself."""
+        ``failed_actuators``; none: repair all).  The distributor detects it by itself.
+        """
         self.set_parameters('plant', failed_actuators=[int(i) for i in indices])
 
     def _call(self, srv_type, name, request, timeout):

@@ -1,3 +1,5 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
 """The redelta demo: the four nodes as separate processes, several pick-and-place cycles in
 lockstep at 1 kHz, then a report, plots and a record of the run.
 
@@ -76,7 +78,8 @@ def interface_overrides(interface):
 
 def command_interface(args, robot):
     """The CommandInterface of --ros2-control / --controller-joints; StartupError when the
-    joints are not the robot's."""
+    joints are not the robot's.
+    """
     from redelta_nodes.command_interface import CommandInterface
     return CommandInterface.from_parameters(robot.joint_names, {
         'command_interface': 'ros2_control' if args.ros2_control else 'joint_command',
@@ -88,7 +91,8 @@ def node_specs(args, config, robot_path, task_path, start, steps, interface):
     """The processes of the demo; unless --no-bag, the bag recorder first (it records
     <output>/bag, docs/bags.md) and the plant waits for its subscriptions too; unless
     --no-visualizer, the visualizer node, whose markers the bag then holds (open it in
-    Foxglove with config/foxglove/redelta.json to see the robot move)."""
+    Foxglove with config/foxglove/redelta.json to see the robot move).
+    """
     specs = chain_specs(config, str(robot_path), str(task_path), args.cycles, args.method,
                         args.weighting, args.payload, fail_actuator=args.fail_actuator,
                         fail_time=args.fail_time, start=start, max_steps=steps,
@@ -112,7 +116,8 @@ def node_specs(args, config, robot_path, task_path, start, steps, interface):
 
 def trajectory_limits(config):
     """The trajectory node's own motion limits (config/nodes/trajectory.yaml): those of the
-    moves of a task that has none, as the node plans them."""
+    moves of a task that has none, as the node plans them.
+    """
     import yaml
 
     from redelta_core.trajectory import MotionLimits

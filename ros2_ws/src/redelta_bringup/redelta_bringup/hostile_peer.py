@@ -1,3 +1,5 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
 """hostile_peer: a seeded fuzzer that attacks a running redelta chain from another process.
 
     python -m redelta_bringup.hostile_peer --seed 3 --duration 5 --rate 2000
@@ -45,7 +47,8 @@ CONTROL_NODES = ('plant', 'distributor', 'kinematics', 'trajectory')
 
 def is_hostile(msg):
     """Whether ``msg`` (JointState, MultiDOFJointTrajectory or anything else) carries the
-    hostile peer's mark."""
+    hostile peer's mark.
+    """
     frame = getattr(getattr(msg, 'header', None), 'frame_id', '')
     if hasattr(msg, 'name') and frame.startswith(MARKER):
         return True
@@ -55,7 +58,8 @@ def is_hostile(msg):
 
 class HostileInputs:
     """Draws hostile messages (pure: ``rng`` numpy Generator, the robot's joint names, the
-    step dt_ns).  ``genuine_ns`` is the newest stamp seen from the chain (None: none yet)."""
+    step dt_ns).  ``genuine_ns`` is the newest stamp seen from the chain (None: none yet).
+    """
 
     def __init__(self, rng, joint_names, dt_ns=1_000_000):
         self.rng = rng
@@ -177,7 +181,8 @@ class HostileInputs:
     def external_wrench(self):
         """An external wrench the plant must refuse: not finite, beyond its
         max_external_force (1000 N) or in another frame (a valid one is a push the simulated
-        robot must feel, not an attack)."""
+        robot must feel, not an attack).
+        """
         msg = self.wrench()
         kind = self.choice(('special', 'large', 'frame'))
         force = msg.wrench.force
@@ -193,7 +198,8 @@ class HostileInputs:
 
     def goal(self):
         """A goal the trajectory node must refuse: out of reach, not finite or in another
-        frame (a valid goal is an order, not an attack)."""
+        frame (a valid goal is an order, not an attack).
+        """
         from geometry_msgs.msg import PointStamped
         msg = PointStamped()
         self.set_stamp(msg.header)
@@ -232,7 +238,8 @@ class HostileInputs:
 
 def invalid_parameter_messages(spec, rng, n_arms):
     """rcl_interfaces/Parameter messages for ``spec`` (redelta_nodes.parameters.Spec) that the
-    node must refuse: wrong type, out of range, failing the check, or read-only."""
+    node must refuse: wrong type, out of range, failing the check, or read-only.
+    """
     from rcl_interfaces.msg import Parameter, ParameterType as T, ParameterValue
 
     def value(kind, **fields):
@@ -371,7 +378,8 @@ class HostilePeer:
 
     def services_ready(self):
         """Whether every parameter service of every node is discovered (counted in
-        ``services_found``)."""
+        ``services_found``).
+        """
         self.services_found = sum(c.service_is_ready() for clients in self.clients.values()
                                   for c in clients.values())
         return self.services_found == sum(len(c) for c in self.clients.values())
@@ -406,7 +414,8 @@ class HostilePeer:
     @staticmethod
     def _unmarked(data, msg_type):
         """Whether corrupted bytes still decode to a message that lost the hostile mark (a
-        recorder could not tell it from the chain's own): such bytes are not sent."""
+        recorder could not tell it from the chain's own): such bytes are not sent.
+        """
         from rclpy.serialization import deserialize_message
         try:
             msg = deserialize_message(data, msg_type)

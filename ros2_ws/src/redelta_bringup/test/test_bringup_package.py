@@ -1,6 +1,9 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
 """redelta_bringup as a package (colcon test): its launch files compile and name only nodes
 that redelta_nodes provides, and setup.py installs every configuration folder of the
-repository."""
+repository.
+"""
 
 import ast
 import re

@@ -1,3 +1,5 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
 """redelta_core: the pure numerical core of redelta (numpy/scipy, never rclpy).
 
 Kinematics and exact rigid-body dynamics of an n-arm Delta robot (:class:`Robot`, loaded with

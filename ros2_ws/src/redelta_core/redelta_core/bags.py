@@ -1,3 +1,5 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
 """rosbag2 bags without ROS: writing, reading, validation and recovery (rosbags library, no rclpy).
 
 The recorder and replay nodes are thin adapters around this module; it works on raw CDR bytes
@@ -94,7 +96,8 @@ def make_qos(history=1, depth=10, reliability=1, durability=2, deadline_ns=None,
 
 def _message_definition(msgtype, type_hash):
     """(msgdef text, rihs01 hash) for a type: from the Jazzy typestore when it knows the type,
-    otherwise an empty definition and the given hash (or the unknown-hash placeholder)."""
+    otherwise an empty definition and the given hash (or the unknown-hash placeholder).
+    """
     store = typestore()
     if msgtype in store.fielddefs:
         msgdef, _ = store.generate_msgdef(msgtype, ros_version=2)
@@ -152,7 +155,8 @@ class BagWriter:
     # -- lifecycle ----------------------------------------------------------------------------
     def open(self):
         """Create the bag (the first part when splitting).  Raises BagError, creating nothing,
-        when the path exists or cannot be written."""
+        when the path exists or cannot be written.
+        """
         _check_new_path(self.path)
         try:
             if self.split:
@@ -213,7 +217,8 @@ class BagWriter:
     # -- writing ------------------------------------------------------------------------------
     def add_topic(self, topic, msgtype, qos=(), type_hash=None):
         """Register a topic; returns the handle for :meth:`write`.  ``qos``: the offered QoS
-        profiles of its publishers (rosbags ``Qos``, see :func:`make_qos`)."""
+        profiles of its publishers (rosbags ``Qos``, see :func:`make_qos`).
+        """
         if self._writer is None:
             raise BagError(self.path, 'bag is not open')
         if any(t[0] == topic for t in self.topics):
@@ -248,7 +253,8 @@ class BagWriter:
         """Make everything written so far survive a crash of this process.
 
         Uses the storage objects of rosbags 0.11 (pinned): MCAP closes the pending chunk (a
-        complete, self-contained record) and flushes the file; sqlite3 commits."""
+        complete, self-contained record) and flushes the file; sqlite3 commits.
+        """
         if self._writer is None or not self._dirty:
             return
         storage = self._writer.storage
@@ -284,7 +290,8 @@ def _split_parts(path):
 def bag_parts(path):
     """The rosbag2 directories that make up the bag at ``path`` (one, or the split parts).
 
-    Raises BagError naming the path when it is missing, not a bag, or was not closed."""
+    Raises BagError naming the path when it is missing, not a bag, or was not closed.
+    """
     path = Path(path)
     if not path.exists():
         raise BagError(path, 'no such bag (path does not exist)')
@@ -367,7 +374,8 @@ class BagReader:
     def messages(self, topics=None, start=None):
         """BagMessage in receive-time order over all parts; ``topics``: names to keep (None =
         all); ``start``: skip messages before this time (ns).  A damaged storage raises
-        BagError naming the file."""
+        BagError naming the file.
+        """
         if topics is not None:
             self.check_topics(topics)
         for part in self.parts:
@@ -387,7 +395,8 @@ class BagReader:
 
     def validate(self):
         """Read every message once; returns the count.  Raises BagError on damage or when the
-        count disagrees with metadata.yaml."""
+        count disagrees with metadata.yaml.
+        """
         count = sum(1 for _ in self.messages())
         if count != self.message_count:
             raise BagError(self.path, f'metadata.yaml promises {self.message_count} messages, '
@@ -439,7 +448,8 @@ def playback_schedule(timestamps, bag_start, rate=1.0, start_offset=0):
 
 def released_until(due, elapsed):
     """Number of messages (``due`` sorted ascending) released once ``elapsed`` ns of playback
-    time have passed: all with due <= elapsed."""
+    time have passed: all with due <= elapsed.
+    """
     return bisect_left(due, elapsed + 1)
 
 
@@ -461,7 +471,8 @@ def _mcap_string(data, pos):
 
 def _mcap_records(data, pos, end):
     """Yield (opcode, body) of the MCAP records in data[pos:end]; stop at the first one that
-    is cut off (raises EOFError)."""
+    is cut off (raises EOFError).
+    """
     while pos < end:
         if pos + 9 > end:
             raise EOFError('record header')
@@ -480,7 +491,8 @@ def salvage_mcap(file):
     channels: {id: (topic, msgtype, msgdef, qos list)}; messages: [(channel id, log time ns,
     data)] in file order; complete: False when the file ends inside a record.  Reads the data
     section record by record (chunks are decompressed and scanned), so it needs neither the
-    summary nor the footer that a killed writer never wrote."""
+    summary nor the footer that a killed writer never wrote.
+    """
     from rosbags.rosbag2.metadata import parse_qos
     from rosbags.rosbag2.storage_mcap import decompress
     data = Path(file).read_bytes()
@@ -559,7 +571,8 @@ def reindex(path):
     Every part of ``path`` (plain or split) that lacks metadata.yaml is rewritten: the
     messages up to the cut are read with :func:`salvage_mcap` / :func:`salvage_sqlite3`, written
     to a fresh bag next to it, which then replaces the damaged part.  Returns
-    [(part, messages recovered, cut_off)]."""
+    [(part, messages recovered, cut_off)].
+    """
     path = Path(path)
     if not path.is_dir():
         raise BagError(path, 'no such bag directory')

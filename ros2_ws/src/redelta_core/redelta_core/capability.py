@@ -1,3 +1,5 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
 """Force capability: the largest force the platform can exert along a direction (statics).
 
 At a reachable point p (zero velocity) the actuators with torque_min <= tau <= torque_max
@@ -32,9 +34,15 @@ over points, directions and generator pairs (no Python loop over points); the po
 processed in chunks of ``chunk`` to bound memory.
 """
 
+from typing import TYPE_CHECKING
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .shapes import as_points
+
+if TYPE_CHECKING:
+    from .robot import Robot
 
 _METHODS = ('optimal', 'scaling')
 # A generator pair whose cross product is below this fraction of |g_i| |g_j| is (nearly)
@@ -79,7 +87,8 @@ def _zonotope_facets(jac, lower, upper, bias):
     """Unit facet-normal candidates and offsets of Z for k Jacobians.
 
     Returns normals (k, P, 3) (zero rows for parallel pairs), s (k, P) = sum_k |n . g_k|,
-    e (k, P) = n . (b - c), valid (k, P)."""
+    e (k, P) = n . (b - c), valid (k, P).
+    """
     half = 0.5 * (upper - lower)
     gens = jac * half[None, :, None]                                   # (k, n, 3)
     centre = np.einsum('knj,n->kj', jac, 0.5 * (upper + lower))        # (k, 3)
@@ -155,7 +164,9 @@ def _scaling(jac, lower, upper, bias, dirs, isotropic=False):
     return lam, np.where(np.isfinite(dist), dist, np.nan)
 
 
-def force_capability(robot, points, directions, method='optimal', gravity=False, chunk=20000):
+def force_capability(robot: 'Robot', points: ArrayLike, directions: ArrayLike,
+                     method: str = 'optimal', gravity: bool = False,
+                     chunk: int = 20000) -> np.ndarray:
     """Largest force (N) the platform can exert at ``points`` along ``directions``.
 
     points: (k, 3) or (3,) m, base frame.  directions: (m, 3) or (3,), normalised here.
@@ -167,7 +178,8 @@ def force_capability(robot, points, directions, method='optimal', gravity=False,
     return _evaluate(robot, points, directions, method, gravity, chunk, isotropic=False)
 
 
-def isotropic_force(robot, points, method='optimal', gravity=False, chunk=20000):
+def isotropic_force(robot: 'Robot', points: ArrayLike, method: str = 'optimal',
+                    gravity: bool = False, chunk: int = 20000) -> np.ndarray:
     """The force (N) the robot can exert in every direction at once: min over all unit d.
 
     Exact closed form: the distance from the bias b to the boundary of the feasible force set.
@@ -184,13 +196,15 @@ def isotropic_force(robot, points, method='optimal', gravity=False, chunk=20000)
 def capability_profile(robot, points, directions, method='optimal', gravity=False,
                        chunk=20000):
     """:func:`force_capability` and :func:`isotropic_force` in one pass (shared Jacobians
-    and facets): returns (forces (k, m), isotropic (k,)) N, conventions as there."""
+    and facets): returns (forces (k, m), isotropic (k,)) N, conventions as there.
+    """
     return _evaluate(robot, points, directions, method, gravity, chunk, isotropic=True)
 
 
 def _evaluate(robot, points, directions, method, gravity, chunk, isotropic):
     """Run the method's kernel over the reachable points in chunks: forces (k, m), and with
-    ``isotropic`` also the isotropic force (k,); NaN rows for unreachable points."""
+    ``isotropic`` also the isotropic force (k,); NaN rows for unreachable points.
+    """
     _check_method(method)
     pts, single = as_points(points)
     dirs = unit_directions(directions)

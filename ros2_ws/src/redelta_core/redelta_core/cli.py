@@ -1,3 +1,5 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
 """The ``redelta`` command: topology studies on robot YAMLs.
 
     redelta capability config/robots/*.yaml [--output output/capability] [--plane-z -0.775]
@@ -116,7 +118,8 @@ def _parser():
 def _plugin_commands():
     """Subcommands other packages add (entry point group 'redelta.commands': a function that
     adds its parser to the subparsers and sets ``handler(args) -> exit status``), e.g.
-    ``redelta mjcf`` of redelta_mujoco; redelta_core itself depends on none of them."""
+    ``redelta mjcf`` of redelta_mujoco; redelta_core itself depends on none of them.
+    """
     from importlib.metadata import entry_points
     commands = []
     for entry in sorted(entry_points(group='redelta.commands'), key=lambda e: e.name):

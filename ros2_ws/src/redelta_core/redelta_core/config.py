@@ -1,3 +1,5 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
 """Loading and validating robot descriptions (YAML) into :class:`redelta_core.robot.Robot`.
 
 Schema (SI units; docs/config.md has the full description)::

@@ -1,3 +1,5 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
 """Task-space feedback and failed-actuator detection (pure numpy, no rclpy).
 
 The controller never fights itself in joint space: it estimates the platform state from the
@@ -25,7 +27,8 @@ class PlatformState:
     """Estimated platform position (3,) m, velocity (3,) m/s, Jacobian (n, 3) at it, the
     RMS loop-closure residual of the joint angles at that position, m (sqrt(mean_i (|C_i -
     B_i| - l2_i)^2): 0 for consistent angles; sensor noise of s rad gives about l1 s), and
-    the mass matrix M(p) (3, 3) kg when the estimator evaluated it (None: not evaluated)."""
+    the mass matrix M(p) (3, 3) kg when the estimator evaluated it (None: not evaluated).
+    """
 
     position: np.ndarray
     velocity: np.ndarray
@@ -35,7 +38,8 @@ class PlatformState:
 
     def predicted(self, robot, lead):
         """The state ``lead`` s later at constant velocity: p + v lead, with J and M(p)
-        evaluated there.  Raises UnreachableError when p + v lead is out of reach."""
+        evaluated there.  Raises UnreachableError when p + v lead is out of reach.
+        """
         position = self.position + lead * self.velocity
         jacobian, mass = robot.jacobian_and_mass(position)
         return PlatformState(position, self.velocity, jacobian, self.residual, mass)
@@ -76,7 +80,8 @@ class StateEstimator:
 
     def forward_kinematics(self, q):
         """Platform position (3,) m for joint angles q (n,) rad; ``residual`` then holds its
-        RMS loop-closure residual (m)."""
+        RMS loop-closure residual (m).
+        """
         angles = np.asarray(q, dtype=float)
         # Other shapes go to the full FK, which raises for them as before.
         if self.position is not None and angles.shape == (self.robot.n,):
@@ -93,7 +98,8 @@ class StateEstimator:
         sphere centres c_i = B_i(q_i) - d_i (m), steps dp = (U^T U)^-1 U^T r, U rows the unit
         vectors (p - c_i) / |p - c_i| and r_i = |p - c_i| - l2_i.  Returns p (3,) once |dp| <
         ``tolerance`` with the RMS residual of the last iteration, as (p, rms), or None (not
-        converged, or a degenerate step) for the full FK."""
+        converged, or a degenerate step) for the full FK.
+        """
         centres = []
         for (cos_a, sin_a, base_radius, l1, offset_x, offset_y, l2), angle in zip(self._arms, q):
             reach = base_radius + l1 * cos(angle)
@@ -121,7 +127,8 @@ class StateEstimator:
     def estimate(self, q, qdot):
         """:class:`PlatformState` from q (n,) rad and qdot (n,) rad/s, with J and M(p) from
         one evaluation of the arms at the estimated p (the controller and the distributor
-        need both)."""
+        need both).
+        """
         p = self.forward_kinematics(q)
         jac, mass = self.robot.jacobian_and_mass(p)
         # v from the normal equations (J^T J) v = J^T qdot, written out.
@@ -142,7 +149,8 @@ class TaskSpaceController:
 
     def wrench(self, state, reference_position, reference_velocity, feedforward):
         """Task wrench (3,) N for the estimated ``state`` and the reference (M(p) from the
-        state when it has it)."""
+        state when it has it).
+        """
         error = reference_position - state.position
         rate_error = reference_velocity - state.velocity
         accel = self.kp * error + self.kd * rate_error
@@ -184,7 +192,8 @@ class ActuatorFailureDetector:
         """Feed one (commanded, applied) pair (n,) each; returns the indices newly flagged.
 
         In Python floats (a control loop calls it every step with n <= 8; numpy's per-call
-        overhead on such arrays costs more than the comparisons)."""
+        overhead on such arrays costs more than the comparisons).
+        """
         commanded = np.asarray(commanded, dtype=float)
         applied = np.asarray(applied, dtype=float)
         n = self.count.shape[0]

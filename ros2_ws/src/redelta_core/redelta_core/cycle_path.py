@@ -1,3 +1,5 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
 """Geometric paths of the time-optimal cycle: polylines whose corners are blended by arcs.
 
 A path is p(s), s in [0, length] its arc length (m), base frame.  Each corner of turn angle
@@ -54,7 +56,8 @@ class BlendedPath:
     """A polyline through ``waypoints`` (w >= 2, 3) m with its corners blended by arcs of
     ``blend_radius`` m (0: sharp corners are rejected, since the platform would have to stop
     there).  Raises ValueError naming the waypoint when an arc does not fit, two waypoints
-    coincide or the path reverses (a cusp: split the path there)."""
+    coincide or the path reverses (a cusp: split the path there).
+    """
 
     def __init__(self, waypoints, blend_radius=PICK_AND_PLACE['blend_radius']):
         points = np.asarray(waypoints, dtype=float)
@@ -113,7 +116,8 @@ class BlendedPath:
     def evaluate(self, s, side='right'):
         """p, p_s, p_ss at arc lengths ``s`` (k,) m (clipped to [0, length]): (k, 3) each, in m,
         1 and 1/m.  Where two pieces meet, ``side`` 'right' gives the piece that starts there
-        and 'left' the one that ends there (p_ss differs between them)."""
+        and 'left' the one that ends there (p_ss differs between them).
+        """
         s = np.clip(np.asarray(s, dtype=float).ravel(), 0.0, self.length)
         index = np.clip(np.searchsorted(self._starts, s, side=side) - 1, 0,
                         len(self.pieces) - 1)
@@ -139,7 +143,8 @@ def pick_and_place_moves(centre=PICK_AND_PLACE['centre'], up=PICK_AND_PLACE['up'
     """The two rest-to-rest moves of the pick-and-place cycle, out and back: from the pick
     point ``across`` / 2 before ``centre`` (m) along ``heading`` (rad from +x, horizontal),
     ``up`` m up, ``across`` m along the heading, ``up`` m down to the place point, corners
-    blended with arcs of ``blend_radius`` m.  Returns (out, back) :class:`BlendedPath`."""
+    blended with arcs of ``blend_radius`` m.  Returns (out, back) :class:`BlendedPath`.
+    """
     direction = np.array([np.cos(heading), np.sin(heading), 0.0])
     a = np.asarray(centre, dtype=float) - 0.5 * across * direction
     lift = np.array([0.0, 0.0, up])

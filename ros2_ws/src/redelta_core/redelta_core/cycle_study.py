@@ -1,3 +1,5 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
 """The cycle-time study: torque-limited time-optimal pick-and-place per topology and payload.
 
 For each robot the cycle (:func:`redelta_core.cycle_path.pick_and_place_moves`: out and back,
@@ -30,7 +32,8 @@ REFERENCE_ROBOT = '3n'
 class CycleResult:
     """One robot's cycle at one payload.  Sampled arrays of the torque-limited optimum: t (k,)
     s, position, velocity, acceleration (k, 3) m, m/s, m/s^2, tau (k, n) N m; the
-    jerk-limited variant's t_jerk (k',) s and velocity_jerk (k', 3) m/s (None without it)."""
+    jerk-limited variant's t_jerk (k',) s and velocity_jerk (k', 3) m/s (None without it).
+    """
 
     name: str
     payload_kg: float
@@ -68,7 +71,8 @@ class CycleResult:
 
 def _joined(parts):
     """Concatenate the sampled moves on one clock (a move's first sample is the previous
-    one's last, at rest, and is dropped)."""
+    one's last, at rest, and is dropped).
+    """
     t, rows = [], []
     offset = 0.0
     for index, (times, *arrays) in enumerate(parts):
@@ -82,7 +86,8 @@ def _joined(parts):
 def time_optimal_cycle(robot, moves, payload_kg=0.0, torque_margin=0.0,
                        jerk_max=DEFAULT_JERK_MAX, spacing=DEFAULT_GRID_SPACING, rate=1000.0):
     """:class:`CycleResult` of ``robot`` carrying ``payload_kg`` over ``moves`` (paths, each
-    from rest to rest); ``jerk_max`` None skips the jerk-limited variant."""
+    from rest to rest); ``jerk_max`` None skips the jerk-limited variant.
+    """
     started = time.perf_counter()
     robot = robot.with_payload(payload_kg) if payload_kg else robot
     optimal, jerky = [], []
@@ -121,7 +126,8 @@ def run_cycle_study(paths, output='output/cycle', payloads=(0.0,), torque_margin
     cycle_<name>.npz (t, p, v, a, tau of the optimum; with several payloads one file per
     payload, cycle_<name>_<payload>kg.npz), cycle_table.txt, and with ``plots``
     cycle_<name>.png (speed and torque / limit along the cycle) and picks_per_min.png.
-    Returns {'results': {name: [CycleResult]}, 'table': str, 'moves': (out, back)}."""
+    Returns {'results': {name: [CycleResult]}, 'table': str, 'moves': (out, back)}.
+    """
     payloads = [float(p) for p in payloads]
     for payload in payloads:
         if not (np.isfinite(payload) and payload >= 0.0):
@@ -164,7 +170,8 @@ def run_cycle_study(paths, output='output/cycle', payloads=(0.0,), torque_margin
 def cycle_table(robots, stats, moves, torque_margin, jerk_max):
     """The printed table from the entries of cycle_stats.json (``stats``: {name: [entry]}):
     per robot and payload the cycle times, picks/min and the ratio to the 3n robot at the
-    same payload (when it is in the study)."""
+    same payload (when it is in the study).
+    """
     out, _ = moves
     jerk = 'off' if jerk_max is None else f'{jerk_max:g} m/s^3'
     lines = [f'time-optimal pick-and-place cycle ({out.length * 1e3:.1f} mm each way, blend '
@@ -215,7 +222,8 @@ def _plot_cycle(path, robot, result):
 
 def plot_picks(path, robots, stats, payloads):
     """The bar chart of picks/min per robot (torque-limited optimum) at each payload, from
-    the entries of cycle_stats.json."""
+    the entries of cycle_stats.json.
+    """
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(11, 4), constrained_layout=True)
     x = np.arange(len(robots))

@@ -1,3 +1,5 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
 """Redundancy resolution: the actuator torques tau (N m) that realise a platform wrench W (N).
 
 With n >= 3 arms every tau with J(p)^T tau = W moves the platform the same way (J: (n, 3),
@@ -48,10 +50,16 @@ import sys
 import time
 from dataclasses import dataclass
 
+from typing import TYPE_CHECKING, Iterable, Optional, Union
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .errors import UnreachableError
 from .qp_solvers import INFEASIBLE, SOLVERS, make_solver, power_of_two_scaled
+
+if TYPE_CHECKING:
+    from .robot import Robot
 
 # Scale-free rank test of the 3x3 SPD matrix M = J^T D J: det(M) / (M_00 M_11 M_22) lies in
 # (0, 1] (Hadamard's inequality) and tends to 0 as the active arms stop spanning 3-D.
@@ -75,7 +83,8 @@ def _adjugate(gram):
     lists (cofactors of the upper triangle a b c / e f / i), or None where the scale-free rank
     test det / (a e i) > _RANK_TOLERANCE fails, and where it cannot be decided: non-finite
     entries, or a threshold _RANK_TOLERANCE a e i that underflows below the smallest normal
-    float (a rounding-level det would then pass it)."""
+    float (a rounding-level det would then pass it).
+    """
     (a, b, c), (_, e, f), (_, _, i) = gram
     co_a, co_b, co_c = e * i - f * f, c * f - b * i, b * f - c * e
     det = a * co_a + b * co_b + c * co_c
@@ -87,7 +96,8 @@ def _adjugate(gram):
 
 def _real_array(value):
     """``value`` as a float array; TypeError for complex values (numpy would silently drop the
-    imaginary part) and whatever numpy raises for non-numeric ones."""
+    imaginary part) and whatever numpy raises for non-numeric ones.
+    """
     array = np.asarray(value)
     if np.iscomplexobj(array):
         raise TypeError('complex values')
@@ -126,7 +136,8 @@ class DistributionResult:
 
 def weighting_diagonal(robot, weighting):
     """Diagonal h (n,) of H for ``weighting`` 'energy' (R_i / k_i^2, W / (N m)^2),
-    'capacity' (1 / tau_max_i^2) or an explicit positive array (n,)."""
+    'capacity' (1 / tau_max_i^2) or an explicit positive array (n,).
+    """
     if isinstance(weighting, str):
         if weighting == 'energy':
             return np.asarray(robot.winding_resistance / robot.torque_constant**2, dtype=float)
@@ -158,8 +169,10 @@ class TorqueDistributor:
         the calls where a bound is active.
     """
 
-    def __init__(self, robot, method='qp', weighting='energy', rate_limit=None, preload=None,
-                 disabled=(), qp_solver='daqp'):
+    def __init__(self, robot: 'Robot', method: str = 'qp',
+                 weighting: Union[str, ArrayLike] = 'energy',
+                 rate_limit: Optional[ArrayLike] = None, preload: Optional[ArrayLike] = None,
+                 disabled: Iterable[int] = (), qp_solver: str = 'daqp') -> None:
         self.robot = robot
         n = self.n = robot.n
         self.torque_min = np.array(robot.torque_min, dtype=float)
@@ -182,7 +195,7 @@ class TorqueDistributor:
         self._preload = pre
         self._pre_lo = np.where(pre > 0.0, pre, -np.inf)
         self._pre_hi = np.where(pre < 0.0, pre, np.inf)
-        self._tau_prev = None
+        self._tau_prev: Optional[np.ndarray] = None
 
         if qp_solver not in SOLVERS:
             raise ValueError(f"qp_solver: expected one of {list(SOLVERS)}, got {qp_solver!r}")
@@ -193,20 +206,20 @@ class TorqueDistributor:
         #: solve through the QP solver (for tests and benchmarks of the solver itself).
         self.fast_path = True
         self._active = np.ones(n, dtype=bool)
-        self.method = None
+        self.method: Optional[str] = None
         self.set_method(method)
-        self.weighting = None
+        self.weighting: Union[str, np.ndarray, None] = None
         self.set_weighting(weighting)
         self.set_disabled(disabled)
 
     # ------------------------------------------------------------------ configuration
-    def set_method(self, method):
+    def set_method(self, method: str) -> None:
         """Switch between 'pinv' and 'qp' (no rebuild: both share the set-up problems)."""
         if method not in ('pinv', 'qp'):
             raise ValueError(f"method: expected 'pinv' or 'qp', got {method!r}")
         self.method = method
 
-    def set_weighting(self, weighting):
+    def set_weighting(self, weighting: Union[str, ArrayLike]) -> None:
         """Change H ('energy', 'capacity' or (n,) diagonal); updates P of the QP once."""
         h = weighting_diagonal(self.robot, weighting)
         # The argmin is invariant to a positive scale of H; normalising keeps the solver's
@@ -217,7 +230,7 @@ class TorqueDistributor:
         self.weighting = weighting if isinstance(weighting, str) else h
         self._update_masks()
 
-    def set_disabled(self, indices):
+    def set_disabled(self, indices: Iterable[int]) -> None:
         """Hold the actuators ``indices`` at exactly 0 N m (others enabled); bounds only."""
         idx = np.asarray(list(indices), dtype=int).ravel()
         if np.any(idx < 0) or np.any(idx >= self.n):
@@ -245,25 +258,27 @@ class TorqueDistributor:
     def _force_bound(self, J, wrench):
         """(bound, target): bound = sum_i max_j |J_ij| max(|torque_min_i|, |torque_max_i|) over
         the working actuators, N, so that |J^T tau|_inf <= bound inside the torque limits;
-        target = ``wrench``, brought back along its direction to _FAR * bound when beyond."""
+        target = ``wrench``, brought back along its direction to _FAR * bound when beyond.
+        """
         bound = float(np.max(np.abs(J), axis=1) @ self._torque_reach)
         peak = float(np.max(np.abs(wrench)))
         if peak <= _FAR * bound:
             return bound, wrench
         return bound, (wrench / peak) * (_FAR * bound)      # in this order: no underflow
 
-    def reset(self):
+    def reset(self) -> None:
         """Forget tau_prev (rate limit) and the solver's warm start."""
         self._tau_prev = None
         self._solver.reset()
 
     @property
-    def tau_prev(self):
+    def tau_prev(self) -> Optional[np.ndarray]:
         """Torques returned by the previous call (None after construction or reset)."""
         return None if self._tau_prev is None else self._tau_prev.copy()
 
     # ------------------------------------------------------------------ solve
-    def solve(self, p, W, jacobian=None):
+    def solve(self, p: ArrayLike, W: ArrayLike,
+              jacobian: Optional[ArrayLike] = None) -> DistributionResult:
         """Distribute the platform wrench W (3,) N at position p (3,) m.
 
         jacobian: optional (n, 3) J(p) if the caller has it (then p is not used for
@@ -383,7 +398,8 @@ class TorqueDistributor:
 
     def _accurate(self, J, wrench, tau, d):
         """tau, refined by one step of iterative refinement when J^T tau misses W by more
-        than the tolerance (ill-conditioned J); (tau, accurate?)."""
+        than the tolerance (ill-conditioned J); (tau, accurate?).
+        """
         w0, w1, w2 = wrench.tolist()
         tol = _RESIDUAL_TOLERANCE + _RESIDUAL_RELATIVE * max(abs(w0), abs(w1), abs(w2))
         r = wrench - J.T @ tau
@@ -400,7 +416,8 @@ class TorqueDistributor:
     def _min_norm(self, J, wrench):
         """(tau, spans): the minimum-norm torques over the working arms from the closed form,
         spans True; where they do not span 3-D, the least-squares minimum-norm solution and
-        False."""
+        False.
+        """
         tau = self._closed_form(J, wrench, self._d_pinv)
         if tau is not None:
             return tau, True
@@ -490,7 +507,8 @@ class TorqueDistributor:
     def _refine(self, J, wrench, tau, lb, ub):
         """Newton step on J^T tau = W over the actuators strictly inside their bounds
         (the solver's active set kept): removes a residual such as OSQP's ~1e-9; kept only
-        if it stays inside the box and helps."""
+        if it stays inside the box and helps.
+        """
         free = (tau > lb + 1e-9) & (tau < ub - 1e-9)
         r = wrench - J.T @ tau
         delta = self._closed_form(J, r, np.where(free, self._d_qp, 0.0))

@@ -1,3 +1,5 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
 """Pictures of the robot: the whole linkage at a platform position
 (:func:`redelta_core.linkage.linkage`), and its force capability.  The force capability is
 the zonotope Z(p) = {J^T tau : tau_min <= tau <= tau_max}, here as the convex hull of its 2^n
@@ -15,7 +17,8 @@ DEFAULT_POSE = (0.0, 0.0, -0.775)
 
 def capability_mesh(robot, position):
     """The zonotope Z(p) as (vertices (v, 3) N, triangles (t, 3) vertex indices), the convex
-    hull of the 2^n torque-box corners mapped by J^T (scipy's Qhull)."""
+    hull of the 2^n torque-box corners mapped by J^T (scipy's Qhull).
+    """
     from itertools import product
 
     from scipy.spatial import ConvexHull
@@ -32,7 +35,8 @@ def draw_linkage(ax, robot, position=DEFAULT_POSE, capability=False, scale=None,
     """Draw ``robot`` at ``position`` into the 3-D axes ``ax``: the base and its motors, upper
     arms, both rods of every parallelogram, the platform; with ``capability`` the force
     zonotope around the platform at ``scale`` m per N (default: its largest extent 0.45 m).
-    ``labels``: the joint names at the motors.  Returns the title it set."""
+    ``labels``: the joint names at the motors.  Returns the title it set.
+    """
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
     link = linkage(robot, position)
     ring = np.linspace(0.0, 2 * np.pi, 73)
@@ -73,7 +77,8 @@ def draw_linkage(ax, robot, position=DEFAULT_POSE, capability=False, scale=None,
 
 def draw_robot(robot, position=DEFAULT_POSE, capability=False, path=None, scale=None):
     """A 3-D picture of ``robot`` at ``position`` (:func:`draw_linkage`).  Saves to ``path``
-    when given; returns the figure."""
+    when given; returns the figure.
+    """
     from .study import _pyplot
     plt = _pyplot()
     fig = plt.figure(figsize=(7, 7))
@@ -87,7 +92,8 @@ def draw_robot(robot, position=DEFAULT_POSE, capability=False, path=None, scale=
 def draw_gallery(robots, position=DEFAULT_POSE, capability=False, path=None, columns=4):
     """Several robots side by side, one 3-D panel each (:func:`draw_linkage`, the zonotopes
     of all at one scale: the largest 0.45 m), in rows of ``columns``.  Saves to ``path`` when
-    given; returns the figure."""
+    given; returns the figure.
+    """
     from .study import _pyplot
     plt = _pyplot()
     robots = list(robots)

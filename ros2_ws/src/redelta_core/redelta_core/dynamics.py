@@ -1,3 +1,5 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
 """Exact rigid-body dynamics of an n-arm Delta robot, the batch path: the task-space mass
 matrix, the bias, the task wrench and the forward dynamics (methods of
 :class:`redelta_core.Robot` through :class:`DynamicsMixin`; one point goes to
@@ -33,12 +35,13 @@ from typing import Optional
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .kinematics import KinematicsMixin
 from .point_model import point_acceleration, point_wrench, symmetric
 from .shapes import (AT_REST, as_points, is_vector_or_none, optional_force, single_call,
                      single_point)
 
 
-class DynamicsMixin:
+class DynamicsMixin(KinematicsMixin):
     """The dynamics of :class:`redelta_core.Robot` (equations in the module docstring)."""
 
     def _dynamics_terms(self, pts, vel):

@@ -1,3 +1,5 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
 """The jerk-limited variant of the time-optimal motion: the same path and torque constraint,
 with the path jerk bounded.
 
@@ -41,7 +43,8 @@ DEFAULT_GROWTH = (0.3, 0.3, 0.3, 0.15, 0.15, 0.15, 0.05, 0.05, 0.05, 0.02)
 
 def profile_jerk(profile):
     """The jerk j (N+1,) m/s^3 of ``profile`` as the module defines it (the first and last
-    entries the ramps from and to zero acceleration), time scale included."""
+    entries the ramps from and to zero acceleration), time scale included.
+    """
     u = np.concatenate([[0.0], profile.u, [0.0]])
     dt = np.diff(profile.grid_times)
     middle = np.concatenate([[dt[0]], dt[:-1] + dt[1:], [dt[-1]]]) / 2.0
@@ -50,7 +53,8 @@ def profile_jerk(profile):
 
 def _torque_rows(cons):
     """Sparse rows (A, ub) of the torque constraint at both ends of every interval on the
-    variables z = (x_0..x_N, u_0..u_N-1)."""
+    variables z = (x_0..x_N, u_0..u_N-1).
+    """
     n_grid = cons.s.size
     n_int = n_grid - 1
     facets = cons.F.shape[1]
@@ -123,7 +127,8 @@ def jerk_limited_profile(constraints, optimum, jerk_max, rounds=DEFAULT_ROUNDS,
     """The fastest jerk-limited :class:`Profile` found on ``constraints`` (see the module),
     starting from the time-optimal ``optimum`` (its sdot^2 on the grid, which a uniform
     slowing of it leaves as they are).  ``jerk_max`` m/s^3 > 0.  Raises
-    ValueError when the first round finds none."""
+    ValueError when the first round finds none.
+    """
     if not (np.isfinite(jerk_max) and jerk_max > 0.0):
         raise ValueError(f'jerk limit: must be > 0 m/s^3, got {jerk_max}')
     cons = constraints
@@ -158,6 +163,7 @@ def jerk_limited_move(robot, path, constraints, optimum, jerk_max, torque_margin
                       rate=1000.0):
     """The jerk-limited variant of the time-optimal ``optimum`` along ``path`` (``constraints``
     and ``optimum`` as :func:`~redelta_core.time_optimal.time_optimal_move` gives them),
-    slowed until its samples at ``rate`` Hz are feasible: (profile, samples)."""
+    slowed until its samples at ``rate`` Hz are feasible: (profile, samples).
+    """
     limited = jerk_limited_profile(constraints, optimum, jerk_max)
     return feasible_at_samples(robot, path, limited, rate, torque_margin)

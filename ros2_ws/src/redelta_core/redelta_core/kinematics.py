@@ -1,3 +1,5 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
 """Kinematics of an n-arm Delta robot, the batch path: inverse kinematics in closed form,
 the Jacobian, forward kinematics (trilateration and Gauss-Newton), joint rates (base frame,
 SI units; conventions in docs/model.md and :mod:`redelta_core.robot`).
@@ -15,6 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .errors import UnreachableError
+from .point_model import PointModelMixin
 from .shapes import as_points, single_call, single_point
 
 # Forward kinematics: the per-arm residual (m) under which joint angles count as consistent
@@ -83,9 +86,10 @@ class ForwardKinematicsResult:
     rms_residual: np.ndarray
 
 
-class KinematicsMixin:
+class KinematicsMixin(PointModelMixin):
     """The kinematics of :class:`redelta_core.Robot` (which holds the parameters and
-    ``constants``, :class:`redelta_core.model_constants.RobotConstants`)."""
+    ``constants``, :class:`redelta_core.model_constants.RobotConstants`).
+    """
 
     def _closure(self, pts):
         """Loop closure of every arm in its own frame (radial, tangential, vertical axes at
@@ -229,12 +233,13 @@ class KinematicsMixin:
         centres = self.elbow_positions(qk) - self.constants.attachment   # (k, n, 3)
         radii = self.forearm_length
         i, j, m = self.constants.triple
-        triple = (centres[:, i], centres[:, j], centres[:, m], radii[i], radii[j], radii[m])
-        p = _gauss_newton(_trilaterate(*triple), centres, radii, iterations)
+        c1, c2, c3, r1, r2, r3 = (centres[:, i], centres[:, j], centres[:, m],
+                                  radii[i], radii[j], radii[m])
+        p = _gauss_newton(_trilaterate(c1, c2, c3, r1, r2, r3), centres, radii, iterations)
         residual = np.linalg.norm(p[:, None, :] - centres, axis=2) - radii
         retry = np.flatnonzero(~(np.max(np.abs(residual), axis=1) <= _FK_RESIDUAL))
         if retry.size:
-            upper = _trilaterate(*(c[retry] for c in triple[:3]), *triple[3:], below=False)
+            upper = _trilaterate(c1[retry], c2[retry], c3[retry], r1, r2, r3, below=False)
             try:
                 other = _gauss_newton(upper, centres[retry], radii, iterations)
             except np.linalg.LinAlgError:     # a degenerate step: the lower start stands
@@ -305,7 +310,8 @@ class KinematicsMixin:
 
 def _gauss_newton(p, centres, radii, iterations):
     """Gauss-Newton on sum_i (|p - c_i| - r_i)^2 from p (k, 3): centres (k, n, 3), radii (n,),
-    at most ``iterations`` steps; returns p (k, 3)."""
+    at most ``iterations`` steps; returns p (k, 3).
+    """
     for _ in range(iterations):
         diff = p[:, None, :] - centres
         dist = np.linalg.norm(diff, axis=2)

@@ -1,3 +1,5 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
 """3 x 3 linear algebra on Python floats for the single-point fast paths.
 
 A (3, 3) numpy solve costs several microseconds of call overhead, far more than the few dozen
@@ -40,7 +42,8 @@ def solve_spd3(a00, a01, a02, a11, a12, a22, b0, b1, b2):
 def normal_equations3(rows, values):
     """Normal equations of the least-squares problem min |A x - b|: the upper triangle of
     A^T A (a00, a01, a02, a11, a12, a22) and A^T b (3 floats), for the rows (ax, ay, az) of A
-    and the entries of b (floats)."""
+    and the entries of b (floats).
+    """
     a00 = a01 = a02 = a11 = a12 = a22 = b0 = b1 = b2 = 0.0
     for (ax, ay, az), value in zip(rows, values):
         a00 += ax * ax
@@ -58,7 +61,8 @@ def normal_equations3(rows, values):
 def solve3(upper, rhs):
     """:func:`solve_spd3` with the numpy fallback: ``upper`` the 6 floats (a00, a01, a02,
     a11, a12, a22), ``rhs`` 3 floats.  Returns a (3,) array; a matrix that is not positive
-    definite goes to ``numpy.linalg.solve`` (LinAlgError when singular, as before)."""
+    definite goes to ``numpy.linalg.solve`` (LinAlgError when singular, as before).
+    """
     x = solve_spd3(*upper, *rhs)
     if x is None:
         a00, a01, a02, a11, a12, a22 = upper

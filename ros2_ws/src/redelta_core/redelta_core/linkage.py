@@ -1,3 +1,5 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
 """Every body and passive joint of the linkage at a platform position (pure numpy).
 
 Per arm i, with u_i = (cos a_i, sin a_i, 0), the joint axis t_i = (-sin a_i, cos a_i, 0) and
@@ -29,7 +31,8 @@ PASSIVE_JOINTS = ('elbow', 'swing', 'wrist')
 @dataclass(frozen=True)
 class Linkage:
     """The points of the linkage, base frame, m: shoulders, elbows, attachments (n, 3),
-    rods (n, 2, 2, 3) [arm, rod, end (elbow, platform)], platform (3,), q (n,) rad."""
+    rods (n, 2, 2, 3) [arm, rod, end (elbow, platform)], platform (3,), q (n,) rad.
+    """
 
     shoulders: np.ndarray
     elbows: np.ndarray
@@ -47,7 +50,8 @@ def _frames(robot):
 
 def linkage(robot, position, q=None):
     """:class:`Linkage` of ``robot`` at platform ``position`` (3,) m, with the joint angles
-    ``q`` (n,) rad when given (else the inverse kinematics; raises UnreachableError)."""
+    ``q`` (n,) rad when given (else the inverse kinematics; raises UnreachableError).
+    """
     p = np.asarray(position, dtype=float)
     q = robot.inverse_kinematics(p) if q is None else np.asarray(q, dtype=float)
     radial, axis = _frames(robot)
@@ -62,7 +66,8 @@ def linkage(robot, position, q=None):
 
 def passive_joint_angles(robot, link):
     """(elbow, swing, wrist) (n, 3) rad of each arm for a :class:`Linkage` (module
-    docstring)."""
+    docstring).
+    """
     radial, axis = _frames(robot)
     direction = link.attachments - link.elbows
     direction /= np.linalg.norm(direction, axis=1)[:, None]

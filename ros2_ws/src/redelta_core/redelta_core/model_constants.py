@@ -1,12 +1,15 @@
-"""The derived constants of a :class:`redelta_core.Robot`: every quantity its kinematics and
-dynamics use that depends on the robot's parameters only, computed once when the robot is
-built (``Robot.constants``) and never changed.  A variant of a robot (``with_payload``,
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
+"""What a :class:`redelta_core.Robot` holds: its parameters (:class:`RobotParameters`, the
+fields) and their derived constants (:class:`RobotConstants`): every quantity its kinematics
+and dynamics use that depends on the parameters only, computed once when the robot is built
+(``Robot.constants``) and never changed.  A variant of a robot (``with_payload``,
 ``dataclasses.replace``) is a new Robot with its own constants.
 
 Per-arm arrays have shape (n,); base frame, SI units (docs/model.md, "Conventions").
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from itertools import combinations
 
 import numpy as np
@@ -110,10 +113,69 @@ class RobotConstants:
 
 def best_triple(x, y):
     """Indices of the three base joints (x, y: (n,) m) spanning the largest triangle (the
-    best-conditioned trilateration)."""
+    best-conditioned trilateration).
+    """
     best, best_area = (0, 1, 2), -1.0
     for i, j, m in combinations(range(len(x)), 3):
         area = abs((x[j] - x[i]) * (y[m] - y[i]) - (x[m] - x[i]) * (y[j] - y[i]))
         if area > best_area + 1e-12:
             best, best_area = (i, j, m), area
     return best
+
+
+@dataclass(frozen=True)
+class RobotParameters:
+    """The parameters of an n-arm Delta robot: geometry, inertia and actuators, one entry
+    per arm: the fields of :class:`redelta_core.Robot`, which its mixins read.  Per-arm
+    arrays have shape (n,).
+
+    Parameters
+    ----------
+    name : str
+    angles : (n,) arm angles a_i, rad.
+    base_radius, platform_radius, upper_arm_length, forearm_length : (n,) m.
+    upper_arm_mass : (n,) kg.  upper_arm_com : (n,) m from the joint.
+    upper_arm_inertia : (n,) kg m^2 about the joint axis (reflected rotor and gear included).
+    forearm_rod_mass : (n,) kg, ONE rod of the parallelogram.  elbow_mass : (n,) kg.
+    platform_mass : kg (platform + payload).
+    torque_max, torque_min : (n,) N m actuator limits (torque_min <= 0 <= torque_max).
+    torque_constant : (n,) N m / A at the joint.  winding_resistance : (n,) Ohm.
+    gravity : (3,) m/s^2 in the base frame.
+    joint_names : tuple of n str.
+    rod_model : 'exact' (default) or 'lumped' (comparison only).
+    parallelogram_width : (n,) m between the two rods of each parallelogram (the model does
+    not use it: both rods move alike; the MuJoCo linkage does).
+    velocity_max : (n,) rad/s joint speed limits (inf: none), honoured by the time-optimal
+    cycle (:mod:`redelta_core.time_optimal`).
+    """
+
+    name: str
+    angles: np.ndarray
+    base_radius: np.ndarray
+    platform_radius: np.ndarray
+    upper_arm_length: np.ndarray
+    forearm_length: np.ndarray
+    upper_arm_mass: np.ndarray
+    upper_arm_com: np.ndarray
+    upper_arm_inertia: np.ndarray
+    forearm_rod_mass: np.ndarray
+    elbow_mass: np.ndarray
+    platform_mass: float
+    torque_max: np.ndarray
+    torque_min: np.ndarray
+    torque_constant: np.ndarray
+    winding_resistance: np.ndarray
+    gravity: np.ndarray
+    joint_names: tuple
+    rod_model: str = 'exact'
+    source: str = '<dict>'
+    # None: filled in by __post_init__ (the loader's defaults)
+    parallelogram_width: np.ndarray = None    # type: ignore[assignment]
+    velocity_max: np.ndarray = None           # type: ignore[assignment]
+    # derived once from the fields above (init=False: dataclasses.replace rebuilds them)
+    constants: RobotConstants = field(init=False, repr=False, compare=False)
+
+    @property
+    def n(self) -> int:
+        """Number of arms (actuators)."""
+        return int(self.angles.shape[0])

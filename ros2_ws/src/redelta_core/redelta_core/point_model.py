@@ -1,3 +1,5 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
 """The single-point fast path of the model: the kinematics and dynamics of ONE platform
 state in Python floats, one loop over the arms.
 
@@ -16,6 +18,7 @@ from numpy.typing import ArrayLike
 
 from .errors import UnreachableError
 from .linalg3 import solve3
+from .model_constants import RobotParameters
 from .shapes import float_vector, optional_force
 
 
@@ -42,7 +45,8 @@ class PointDynamics:
     def wrench(self, accelerations: ArrayLike,
                external_force: Optional[ArrayLike] = None) -> np.ndarray:
         """Task wrench W = M a + h - F_ext, N (3,).  accelerations (3,) m/s^2, external_force
-        (3,) N or None."""
+        (3,) N or None.
+        """
         _, mass, bias = self.terms
         return point_wrench(mass, bias, float_vector(accelerations, 3, 'accelerations'),
                             optional_force(external_force))
@@ -50,7 +54,8 @@ class PointDynamics:
     def acceleration(self, tau: ArrayLike,
                      external_force: Optional[ArrayLike] = None) -> np.ndarray:
         """Forward dynamics pddot = M^-1 (J^T tau + F_ext - h), m/s^2 (3,).  tau (n,) N m at the
-        joints, external_force (3,) N or None."""
+        joints, external_force (3,) N or None.
+        """
         rows, mass, bias = self.terms
         return point_acceleration(rows, mass, bias, float_vector(tau, len(rows), 'tau'),
                                   optional_force(external_force))
@@ -58,7 +63,8 @@ class PointDynamics:
 
 def point_wrench(mass, bias, acceleration, force):
     """W = M a + h - F_ext (3,) N from floats: M upper triangle (kg), h (N), a (m/s^2),
-    F_ext (N) or None."""
+    F_ext (N) or None.
+    """
     m00, m01, m02, m11, m12, m22 = mass
     h0, h1, h2 = bias
     ax, ay, az = acceleration
@@ -72,7 +78,8 @@ def point_wrench(mass, bias, acceleration, force):
 
 def point_acceleration(rows, mass, bias, tau, force):
     """pddot = M^-1 (J^T tau + F_ext - h) (3,) m/s^2 from floats: J rows (rad/m), M upper
-    triangle (kg), h (N), tau (N m), F_ext (N) or None."""
+    triangle (kg), h (N), tau (N m), F_ext (N) or None.
+    """
     h0, h1, h2 = bias
     f0, f1, f2 = -h0, -h1, -h2
     for (jx, jy, jz), torque in zip(rows, tau):
@@ -90,13 +97,14 @@ def symmetric(upper):
     return np.array([[m00, m01, m02], [m01, m11, m12], [m02, m12, m22]])
 
 
-class PointModelMixin:
+class PointModelMixin(RobotParameters):
     """The single-point methods of :class:`redelta_core.Robot`."""
 
     def jacobian_and_mass(self, point: ArrayLike) -> Tuple[np.ndarray, np.ndarray]:
         """J (n, 3) rad/m and M(p) (3, 3) kg at ONE platform position (3,) m from one
         evaluation of the arms: what the control loop needs at its estimated position, equal
-        to :meth:`jacobian` and :meth:`mass_matrix` bit for bit.  Raises UnreachableError."""
+        to :meth:`jacobian` and :meth:`mass_matrix` bit for bit.  Raises UnreachableError.
+        """
         arms = self._point_arms(float_vector(point, 3, 'point', as_list=False))
         return np.array([arm[1:4] for arm in arms]), symmetric(self._point_mass(arms))
 
@@ -176,7 +184,8 @@ class PointModelMixin:
     @staticmethod
     def _point_rates(arms, vx, vy, vz):
         """(qdot_i, gamma_i = (Jdot pdot)_i) per arm for the :meth:`_point_arms` tuples and a
-        velocity (floats, m/s), as :meth:`_velocity_terms` computes them."""
+        velocity (floats, m/s), as :meth:`_velocity_terms` computes them.
+        """
         rates = []
         for _, jx, jy, jz, cos_a, sin_a, l1_cos, l1_sin, radial, _, vertical, inverse in arms:
             qd = jx * vx + jy * vy + jz * vz
@@ -193,7 +202,8 @@ class PointModelMixin:
     def _point_mass(self, arms):
         """M(p) upper triangle (m00, m01, m02, m11, m12, m22), kg, for the :meth:`_point_arms`
         tuples of one point, with the equations of :meth:`_dynamics_terms`: M = m_p I +
-        sum_i I_i J_i J_i^T + x_i (J_i B_i'^T + B_i' J_i^T), (ctx, cty, ctz) = x_i B_i'."""
+        sum_i I_i J_i J_i^T + x_i (J_i B_i'^T + B_i' J_i^T), (ctx, cty, ctz) = x_i B_i'.
+        """
         m00 = m01 = m02 = m11 = m12 = m22 = 0.0
         for (_, jx, jy, jz, cos_a, sin_a, l1_cos, l1_sin, *_), (inertia, cross, _) in zip(
                 arms, self.constants.point_inertia):
@@ -210,7 +220,8 @@ class PointModelMixin:
 
     def _point_terms(self, point, velocity):
         """(arms, rates, M upper triangle (m00, m01, m02, m11, m12, m22) kg, h (3 floats) N)
-        at one (p, v), with the equations of :meth:`_dynamics_terms`."""
+        at one (p, v), with the equations of :meth:`_dynamics_terms`.
+        """
         c = self.constants
         arms = self._point_arms(point)
         rates = self._point_rates(arms, *velocity)

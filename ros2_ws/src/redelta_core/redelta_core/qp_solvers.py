@@ -1,3 +1,5 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
 """The two box-constrained problems of the torque distribution, with two interchangeable
 solvers.  For J (n, 3) (F = J^T tau, base frame), H = diag(h) > 0 and a box lb <= tau <= ub
 (N m):
@@ -57,7 +59,8 @@ def power_of_two_scaled(J, *arrays):
     (e = 0 for J = 0).  J^T tau = W is unchanged by a common scale of J and W, a power of two
     adds no rounding, and a solver's absolute tolerances then see the same magnitudes whatever
     the units of J.  Scaled by exponent (np.ldexp), not by multiplying with 2^-e, which itself
-    overflows for a J below 2^-1023; an entry beyond the float range becomes inf."""
+    overflows for a J below 2^-1023; an entry beyond the float range becomes inf.
+    """
     exponent = math.frexp(float(np.max(np.abs(J))))[1]
     with np.errstate(over='ignore'):
         return tuple(np.ldexp(a, -exponent) for a in (J,) + arrays)

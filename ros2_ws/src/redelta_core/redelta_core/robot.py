@@ -1,3 +1,5 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
 """Kinematics and exact rigid-body dynamics of an n-arm (n >= 3) Delta robot (n-RRPaR).
 
 Conventions (docs/model.md, "Conventions"):
@@ -20,16 +22,16 @@ The methods are spread by concern: :mod:`redelta_core.kinematics` (the batch kin
 :mod:`redelta_core.model_constants` (what they precompute).
 """
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import Tuple
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from .dynamics import DynamicsMixin
-from .kinematics import ArmState, ForwardKinematicsResult, KinematicsMixin
+from .kinematics import ArmState, ForwardKinematicsResult
 from .model_constants import ROD_COEFFICIENTS, RobotConstants
-from .point_model import PointDynamics, PointModelMixin
+from .point_model import PointDynamics
 
 # m between the two rods of a parallelogram when the YAML gives none (docs/config.md).
 DEFAULT_PARALLELOGRAM_WIDTH = 0.1
@@ -39,56 +41,15 @@ __all__ = ['ArmState', 'DEFAULT_PARALLELOGRAM_WIDTH', 'ForwardKinematicsResult',
 
 
 @dataclass(frozen=True)
-class Robot(KinematicsMixin, DynamicsMixin, PointModelMixin):
-    """An n-arm Delta robot: geometry, inertia and actuators, one entry per arm.
+class Robot(DynamicsMixin):
+    """An n-arm Delta robot: its parameters (the fields of
+    :class:`redelta_core.model_constants.RobotParameters`: geometry, inertia and actuators,
+    one entry per arm), their derived ``constants`` and the model's methods (kinematics,
+    dynamics, the single-point path, variants, workspace).
 
-    Per-arm arrays have shape (n,). Use :func:`redelta_core.load_robot` to build one from a YAML
-    file; the constructor trusts its inputs (validation lives in the loader).
-
-    Parameters
-    ----------
-    name : str
-    angles : (n,) arm angles a_i, rad.
-    base_radius, platform_radius, upper_arm_length, forearm_length : (n,) m.
-    upper_arm_mass : (n,) kg.  upper_arm_com : (n,) m from the joint.
-    upper_arm_inertia : (n,) kg m^2 about the joint axis (reflected rotor and gear included).
-    forearm_rod_mass : (n,) kg, ONE rod of the parallelogram.  elbow_mass : (n,) kg.
-    platform_mass : kg (platform + payload).
-    torque_max, torque_min : (n,) N m actuator limits (torque_min <= 0 <= torque_max).
-    torque_constant : (n,) N m / A at the joint.  winding_resistance : (n,) Ohm.
-    gravity : (3,) m/s^2 in the base frame.
-    joint_names : tuple of n str.
-    rod_model : 'exact' (default) or 'lumped' (comparison only).
-    parallelogram_width : (n,) m between the two rods of each parallelogram (the model does
-    not use it: both rods move alike; the MuJoCo linkage does).
-    velocity_max : (n,) rad/s joint speed limits (inf: none), honoured by the time-optimal
-    cycle (:mod:`redelta_core.time_optimal`).
+    Use :func:`redelta_core.load_robot` to build one from a YAML file; the constructor trusts
+    its inputs (validation lives in the loader).
     """
-
-    name: str
-    angles: np.ndarray
-    base_radius: np.ndarray
-    platform_radius: np.ndarray
-    upper_arm_length: np.ndarray
-    forearm_length: np.ndarray
-    upper_arm_mass: np.ndarray
-    upper_arm_com: np.ndarray
-    upper_arm_inertia: np.ndarray
-    forearm_rod_mass: np.ndarray
-    elbow_mass: np.ndarray
-    platform_mass: float
-    torque_max: np.ndarray
-    torque_min: np.ndarray
-    torque_constant: np.ndarray
-    winding_resistance: np.ndarray
-    gravity: np.ndarray
-    joint_names: tuple
-    rod_model: str = 'exact'
-    source: str = '<dict>'
-    parallelogram_width: np.ndarray = None
-    velocity_max: np.ndarray = None
-    # derived once from the fields above (init=False: dataclasses.replace rebuilds them)
-    constants: RobotConstants = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
         if self.parallelogram_width is None:     # the loader's default, for direct builds
@@ -100,12 +61,7 @@ class Robot(KinematicsMixin, DynamicsMixin, PointModelMixin):
             raise ValueError(f"rod_model: expected 'exact' or 'lumped', got {self.rod_model!r}")
         object.__setattr__(self, 'constants', RobotConstants.of(self))
 
-    # ------------------------------------------------------------------ basic properties
-    @property
-    def n(self):
-        """Number of arms (actuators)."""
-        return int(self.angles.shape[0])
-
+    # ------------------------------------------------------------------ variants
     def with_payload(self, payload_mass: float) -> 'Robot':
         """A copy with ``payload_mass`` kg added to the platform."""
         return replace(self, platform_mass=self.platform_mass + float(payload_mass))
@@ -113,7 +69,8 @@ class Robot(KinematicsMixin, DynamicsMixin, PointModelMixin):
     def with_torque_scale(self, scale: float) -> 'Robot':
         """A copy whose torque limits are ``scale`` (> 0) times these (torque_min and
         torque_max, N m): a plant whose motors are weaker or stronger than the controller
-        assumes."""
+        assumes.
+        """
         scale = float(scale)
         if not scale > 0.0 or not np.isfinite(scale):
             raise ValueError(f'torque scale: expected a finite number > 0, got {scale}')
@@ -131,7 +88,8 @@ class Robot(KinematicsMixin, DynamicsMixin, PointModelMixin):
 
     def torque_ratio(self, tau: ArrayLike) -> np.ndarray:
         """Each torque over the limit on its side, |tau_i| / torque_max_i for tau_i >= 0 and
-        tau_i / torque_min_i below (1: at the limit).  tau: (..., n) N m -> (..., n)."""
+        tau_i / torque_min_i below (1: at the limit).  tau: (..., n) N m -> (..., n).
+        """
         tau = np.asarray(tau, dtype=float)
         return np.where(tau >= 0.0, tau / self.torque_max, tau / self.torque_min)
 
@@ -146,7 +104,8 @@ class Robot(KinematicsMixin, DynamicsMixin, PointModelMixin):
     def workspace_grid(self, spacing: float = 0.02, margin: float = 0.0,
                        z_max: float = 0.0) -> np.ndarray:
         """Reachable points of a regular grid of ``spacing`` m covering the workspace below
-        ``z_max``, (k, 3).  margin as in :meth:`reachable`."""
+        ``z_max``, (k, 3).  margin as in :meth:`reachable`.
+        """
         lower, upper = self.workspace_bounds()
         upper[2] = min(upper[2], z_max)
         axes = [np.arange(lo, hi + 0.5 * spacing, spacing) for lo, hi in zip(lower, upper)]

@@ -1,5 +1,8 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
 """Argument shapes of the model's methods: one point (3,) takes the single-point fast path
-(:mod:`redelta_core.point_model`), k points (k, 3) the batch path."""
+(:mod:`redelta_core.point_model`), k points (k, 3) the batch path.
+"""
 
 import numpy as np
 
@@ -27,7 +30,8 @@ def single_point(points):
 def single_call(points, *vectors):
     """(point (3,) float array, each of ``vectors`` as 3 floats) when ``points`` is one point
     and every vector has exactly shape (3,); else None, and the batch path then broadcasts or
-    raises exactly as it always did."""
+    raises exactly as it always did.
+    """
     point = single_point(points)
     if point is None:
         return None
@@ -52,7 +56,8 @@ def optional_force(force):
 
 def float_vector(values, length, name, as_list=True):
     """``values`` of shape (length,) as a list of floats (or the float array); ValueError
-    naming ``name`` otherwise."""
+    naming ``name`` otherwise.
+    """
     array = np.asarray(values, dtype=float)
     if array.shape != (length,):
         raise ValueError(f'{name}: expected shape ({length},), got {array.shape}')

@@ -1,3 +1,5 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
 """The simulated plant: exact rigid-body forward dynamics integrated with fixed-step RK4.
 
 State: platform position p (3,) m and velocity v (3,) m/s in the base frame (the platform only
@@ -24,7 +26,8 @@ from .shapes import float_vector, optional_force
 @dataclass(frozen=True)
 class Friction:
     """Joint friction per actuator (n,) or scalar: viscous N m s/rad, Coulomb N m, smoothing
-    width rad/s of the tanh that replaces sign(qdot)."""
+    width rad/s of the tanh that replaces sign(qdot).
+    """
 
     viscous: np.ndarray = 0.0
     coulomb: np.ndarray = 0.0
@@ -38,7 +41,8 @@ class Friction:
 @dataclass
 class Measurement:
     """What the plant's sensors report: q (n,) rad, qdot (n,) rad/s, effort (n,) N m (the
-    torque applied during the last step)."""
+    torque applied during the last step).
+    """
 
     position: np.ndarray
     velocity: np.ndarray
@@ -55,7 +59,8 @@ def failed_mask(n, indices):
 def applied_torque(robot, tau, failed):
     """Torque the actuators really apply for a command ``tau`` (n,) N m: non-finite -> 0,
     saturated at ``robot``'s limits, ``failed`` (n,) bool actuators 0.  Returns (applied,
-    limited mask: saturated or non-finite).  Shared by every plant engine."""
+    limited mask: saturated or non-finite).  Shared by every plant engine.
+    """
     raw = np.asarray(tau, dtype=float)
     finite = np.isfinite(raw)
     tau = np.where(finite, raw, 0.0)
@@ -67,7 +72,8 @@ def applied_torque(robot, tau, failed):
 
 def sensor_reading(rng, q, qdot, effort, position_noise, velocity_noise):
     """:class:`Measurement` of q (n,) rad and qdot (n,) rad/s with seeded Gaussian noise of
-    those standard deviations from ``rng`` (position first), and a copy of ``effort``."""
+    those standard deviations from ``rng`` (position first), and a copy of ``effort``.
+    """
     if position_noise > 0.0:
         q = q + rng.normal(0.0, position_noise, q.shape)
     if velocity_noise > 0.0:
@@ -121,12 +127,14 @@ class PlantSimulator:
 
     def limit(self, tau):
         """Torque the actuators really apply for a command ``tau`` (n,)
-        (:func:`applied_torque`); returns (applied, limited mask)."""
+        (:func:`applied_torque`); returns (applied, limited mask).
+        """
         return applied_torque(self.robot, tau, self.failed)
 
     def acceleration(self, p, v, tau, external_force=None):
         """pddot (3,) m/s^2 at (p (3,) m, v (3,) m/s) with applied torque tau (n,) N m plus
-        friction: the RK4 stage of :meth:`step` for array inputs."""
+        friction: the RK4 stage of :meth:`step` for array inputs.
+        """
         return np.array(self._stage(float_vector(p, 3, 'point', as_list=False),
                                     float_vector(v, 3, 'velocity'),
                                     float_vector(tau, self.robot.n, 'tau'),
@@ -135,7 +143,8 @@ class PlantSimulator:
     def _stage(self, point, velocity, tau, force):
         """pddot (3 floats, m/s^2) at one RK4 stage: point (3,) array m, velocity, tau (n)
         and force (3 or None) as floats.  The robot's single-point terms are used directly, so
-        no arrays are built per stage; friction needs qdot = J v of the stage."""
+        no arrays are built per stage; friction needs qdot = J v of the stage.
+        """
         arms, rates, mass, bias = self.robot._point_terms(point, velocity)
         if not self._frictionless:
             friction = self.friction.torque(np.array([rate[0] for rate in rates]))
@@ -150,7 +159,8 @@ class PlantSimulator:
         Classic RK4 on (p, v) with pddot from the forward dynamics above.  The first stage
         reuses the terms :meth:`measure` computed at this very state, if it did.
         ``limited`` is set to the command's saturated or non-finite entries first, so it
-        describes the command even when the step raises."""
+        describes the command even when the step raises.
+        """
         applied, self.limited = self.limit(tau)
         torque = applied.tolist()
         force = optional_force(external_force)
@@ -209,7 +219,8 @@ def safe_stop_torque(robot, position, velocity, damping=40.0, failed=None, hold_
     distributed by the minimum-norm solution of J^T tau = W over the working actuators and
     clipped to the limits.  position (3,) m, velocity (3,) m/s, damping 1/s, stiffness 1/s^2
     (critically damped for stiffness = damping^2 / 4), hold_position (3,) m or None (no spring:
-    braking only), failed (n,) bool."""
+    braking only), failed (n,) bool.
+    """
     p = np.asarray(position, dtype=float)
     acceleration = -damping * np.asarray(velocity, dtype=float)
     if hold_position is not None and stiffness:
@@ -262,7 +273,8 @@ class SafeStop:
 
     def select(self, now, position, velocity, failed=None):
         """(torque (n,) N m to apply at steady time ``now``, event): event is 'engaged' or
-        'released' on the tick where the state changes, else None."""
+        'released' on the tick where the state changes, else None.
+        """
         self.ticks_since_fresh += 1
         if self.fresh(now):
             event = 'released' if self.engaged else None

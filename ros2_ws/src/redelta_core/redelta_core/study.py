@@ -1,3 +1,5 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
 """The topology studies behind ``redelta capability`` and ``redelta energy``.
 
 Capability study: force maps on a horizontal plane and statistics over a common 3-D workspace
@@ -78,7 +80,8 @@ def load_robots(paths):
 def common_workspace_grid(robots, spacing=0.04, margin=0.05, z_max=0.0):
     """Points of one regular grid (spacing m, covering the union of the robots' bounding
     boxes below z_max) that EVERY robot reaches with ``margin`` (see Robot.reachable): the
-    common workspace on which robots are compared fairly.  (k, 3) m."""
+    common workspace on which robots are compared fairly.  (k, 3) m.
+    """
     lower = np.min([robot.workspace_bounds()[0] for robot in robots], axis=0)
     upper = np.max([robot.workspace_bounds()[1] for robot in robots], axis=0)
     upper[2] = min(upper[2], z_max)
@@ -92,7 +95,8 @@ def common_workspace_grid(robots, spacing=0.04, margin=0.05, z_max=0.0):
 
 def plane_grid(robots, z, spacing=0.01):
     """Axes (xs, ys) and points (len(ys) * len(xs), 3) of the plane z, covering the robots'
-    boxes; row-major in y then x (reshape to (len(ys), len(xs)) for images)."""
+    boxes; row-major in y then x (reshape to (len(ys), len(xs)) for images).
+    """
     lower = np.min([robot.workspace_bounds()[0] for robot in robots], axis=0)
     upper = np.max([robot.workspace_bounds()[1] for robot in robots], axis=0)
     xs = np.arange(lower[0], upper[0] + 0.5 * spacing, spacing)
@@ -118,7 +122,8 @@ def _plane_points(xs, ys, z):
 def capability_panels(robot, points, method, gravity=False, margin=0.0):
     """Per point: the six directional capabilities (k, 6) and the panels x, y, z (min over
     the +- pair) and isotropic, as a dict of (k,) arrays (N; NaN where not reachable with
-    ``margin``)."""
+    ``margin``).
+    """
     forces, iso = capability_profile(robot, points, DIRECTIONS, method=method,
                                      gravity=gravity)
     if margin > 0.0:
@@ -219,7 +224,8 @@ def run_capability_study(paths, output='output/capability', plane_z=-0.775, spac
 
 def _gains(optimal, scaling):
     """Gain of optimal over scaling per series: median over points of optimal/scaling - 1
-    and the ratio of the medians - 1 (fractions)."""
+    and the ratio of the medians - 1 (fractions).
+    """
     out = {}
     for label in optimal:
         o, s = optimal[label], scaling[label]
@@ -338,7 +344,8 @@ def _plot_boxplot(path, robots, points, methods, workspace_panels):
 @dataclass
 class Cycle:
     """A sampled trajectory: t (k,) s, position/velocity/acceleration (k, 3) in m, m/s, m/s^2
-    (base frame), waypoints (w, 3) m, segment_durations (w - 1,) s."""
+    (base frame), waypoints (w, 3) m, segment_durations (w - 1,) s.
+    """
 
     t: np.ndarray
     position: np.ndarray
@@ -355,7 +362,8 @@ class Cycle:
 def pick_and_place_waypoints(start=(-0.1525, 0.0, -0.775), up=0.025, across=0.305,
                              heading=0.0):
     """The 25 / 305 / 25 mm test cycle: up, across (along heading, rad from +x), down, then
-    back the same way.  (7, 3) m, starting and ending at ``start``."""
+    back the same way.  (7, 3) m, starting and ending at ``start``.
+    """
     a = np.asarray(start, dtype=float)
     lift = np.array([0.0, 0.0, up])
     step = across * np.array([np.cos(heading), np.sin(heading), 0.0])

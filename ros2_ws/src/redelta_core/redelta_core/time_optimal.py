@@ -1,3 +1,5 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
 """Time-optimal motion along a path under the torque limits of all n motors at once.
 
 Along a path p(s) (s: arc length, m; base frame) traversed as s(t), pdot = p_s sdot and
@@ -43,7 +45,8 @@ class PathConstraints:
     kg m = N s^2/m, kg = N s^2/m^2, N; F (N+1, K, 3); g (N+1, K) N; x_max (N+1,) m^2/s^2 (inf
     where no speed limit applies).  ``b`` holds p_ss from the right of each grid point (the
     interval that starts there), ``b_left`` from its left (the interval that ends there): they
-    differ where the path's curvature jumps, from a line into a blending arc."""
+    differ where the path's curvature jumps, from a line into a blending arc.
+    """
 
     s: np.ndarray
     position: np.ndarray
@@ -64,7 +67,8 @@ class PathConstraints:
     def canonical(self):
         """(a, b, c, F, g) of both sides at once, for a solver that applies one constraint per
         grid point to the intervals on both of its sides: v = (W_left, W_right) (m = 6), F =
-        diag(F, F)."""
+        diag(F, F).
+        """
         count, rows, _ = self.F.shape
         stacked = np.zeros((count, 2 * rows, 6))
         stacked[:, :rows, :3] = self.F
@@ -75,7 +79,8 @@ class PathConstraints:
 
 def path_grid(path, spacing=DEFAULT_GRID_SPACING):
     """Arc lengths (N+1,) m: every piece of ``path`` (a :class:`~redelta_core.cycle_path.
-    BlendedPath`) split evenly at most ``spacing`` apart, the breakpoints included."""
+    BlendedPath`) split evenly at most ``spacing`` apart, the breakpoints included.
+    """
     if not spacing > 0.0:
         raise ValueError(f'grid spacing: must be > 0 m, got {spacing}')
     breaks = path.breakpoints()
@@ -97,7 +102,8 @@ def path_constraints(robot, path, s, torque_margin=0.0):
 
     Raises UnreachableError for a path point out of reach and ValueError (naming the point)
     where the motors cannot even hold the platform still (the static load c outside the
-    zonotope: a payload too heavy for them)."""
+    zonotope: a payload too heavy for them).
+    """
     s = np.asarray(s, dtype=float)
     position, tangent, curvature = path.evaluate(s)
     reachable = robot.reachable(position)
@@ -131,7 +137,8 @@ def path_constraints(robot, path, s, torque_margin=0.0):
 class Profile:
     """sdot^2 = x (N+1,) on the grid s (N+1,), constant sddot on each interval, played
     ``time_scale`` times slower (t -> k t).  Times in s, lengths in m.  ``u`` and
-    ``grid_times`` are computed once per profile: a motion plan samples it every step."""
+    ``grid_times`` are computed once per profile: a motion plan samples it every step.
+    """
 
     s: np.ndarray
     x: np.ndarray
@@ -175,7 +182,8 @@ class Profile:
 def solve_profile(constraints):
     """The time-optimal rest-to-rest :class:`Profile` on ``constraints`` (TOPP-RA).
 
-    Raises ValueError when no profile exists (TOPP-RA's return code names why)."""
+    Raises ValueError when no profile exists (TOPP-RA's return code names why).
+    """
     import toppra
     import toppra.algorithm
     import toppra.constraint
@@ -223,7 +231,8 @@ def solve_profile(constraints):
 
 def sample_move(path, profile, rate):
     """The move sampled on t = j / rate (and its final instant): t (k,) s; p, v, a (k, 3)
-    in m, m/s, m/s^2 (base frame); s (k,) m."""
+    in m, m/s, m/s^2 (base frame); s (k,) m.
+    """
     if not rate > 0.0:
         raise ValueError(f'rate: must be > 0 Hz, got {rate}')
     duration = profile.duration
@@ -240,7 +249,8 @@ def sample_move(path, profile, rate):
 def required_time_scale(robot, position, velocity, acceleration, torque_margin=0.0):
     """The smallest k >= 0 such that playing these samples k times slower keeps every
     torque and joint speed within its limits: the max over samples of sqrt(H (W - c) /
-    (d - H c)) and |qdot_i| / v_i, with W the sampled wrench and c the static load."""
+    (d - H c)) and |qdot_i| / v_i, with W the sampled wrench and c the static load.
+    """
     lower, upper = torque_limits(robot, torque_margin)
     static = robot.gravity_wrench(position)
     dynamic = robot.task_wrench(position, velocity, acceleration) - static
@@ -261,7 +271,8 @@ def feasible_at_samples(robot, path, profile, rate=1000.0, torque_margin=0.0, ro
     """``profile`` slowed until each of its samples at ``rate`` Hz, and at CHECK_DENSITY
     times that rate, keeps every torque and joint speed within its limits
     (:func:`required_time_scale`, at most ``rounds`` times): (profile, samples) with
-    ``samples`` = :func:`sample_move` at ``rate``."""
+    ``samples`` = :func:`sample_move` at ``rate``.
+    """
     for _ in range(rounds):
         samples = sample_move(path, profile, rate)
         dense = sample_move(path, profile, rate * CHECK_DENSITY)
@@ -278,7 +289,8 @@ def time_optimal_move(robot, path, torque_margin=0.0, spacing=DEFAULT_GRID_SPACI
                       rate=1000.0):
     """The torque-limited time-optimal rest-to-rest motion along ``path``: (constraints,
     profile, samples), the profile feasible at every one of its samples
-    (:func:`feasible_at_samples`)."""
+    (:func:`feasible_at_samples`).
+    """
     constraints = path_constraints(robot, path, path_grid(path, spacing), torque_margin)
     profile, samples = feasible_at_samples(robot, path, solve_profile(constraints), rate,
                                            torque_margin)
@@ -288,7 +300,8 @@ def time_optimal_move(robot, path, torque_margin=0.0, spacing=DEFAULT_GRID_SPACI
 class PathMotion:
     """``profile`` along ``path`` as a trajectory a motion plan plays: ``at_time(t)`` ->
     (p, v, a) lists (3,) in m, m/s, m/s^2 (base frame), ``duration`` s, ``start`` and ``end``
-    (3,) m; evaluated exactly, not from samples."""
+    (3,) m; evaluated exactly, not from samples.
+    """
 
     def __init__(self, path, profile):
         self.path, self.profile = path, profile

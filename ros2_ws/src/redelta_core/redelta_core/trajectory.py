@@ -1,3 +1,5 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
 """Jerk-limited, time-optimal Cartesian platform motion with ruckig (pure numpy, no rclpy).
 
 A motion is a chain of segments on the time axis, each either a ruckig state-to-state
@@ -49,7 +51,8 @@ class MotionLimits:
 class Segment:
     """One piece of a plan on [start, start + duration] s; ``trajectory`` None means a dwell
     at ``position``.  Segments of a task know where in it they are: ``cycle`` and
-    ``waypoint`` (the move to that waypoint, or the dwell at it when ``dwell``)."""
+    ``waypoint`` (the move to that waypoint, or the dwell at it when ``dwell``).
+    """
 
     start: float
     duration: float
@@ -71,7 +74,8 @@ class Task:
     from ``start`` (3,) m (the first waypoint when not given).  ``time_optimal``: the options
     of a time-optimal cycle (:data:`TIME_OPTIMAL_KEYS`), whose ``motions`` (one per waypoint,
     each arriving at it; :class:`~redelta_core.time_optimal.PathMotion`) :func:`prepare_task`
-    computes for a robot."""
+    computes for a robot.
+    """
 
     waypoints: np.ndarray
     dwell: np.ndarray
@@ -92,7 +96,8 @@ TIME_OPTIMAL_KEYS = {'centre': [0.0, 0.0, -0.775], 'up': 0.025, 'across': 0.305,
 
 def _time_optimal_task(data, source):
     """The pick-and-place cycle as a task of kind 'time_optimal': waypoints place and pick,
-    starting at the pick point; every key of :data:`TIME_OPTIMAL_KEYS` optional."""
+    starting at the pick point; every key of :data:`TIME_OPTIMAL_KEYS` optional.
+    """
     unknown = set(data) - set(TIME_OPTIMAL_KEYS) - {'kind', 'name', 'cycles'}
     if unknown:
         raise RobotConfigError(source, sorted(unknown)[0], "unknown key for kind 'time_optimal'")
@@ -196,7 +201,8 @@ def prepare_task(robot, task):
     (out to the place point, back to the pick point), each as fast as the torque limits (less
     the margin) of ``robot`` carrying the task's payload allow, jerk-limited unless jerk_max
     is None, feasible at every 1 ms sample; other tasks unchanged.  Raises TrajectoryError
-    with the reason (out of reach, a payload the motors cannot hold, ...)."""
+    with the reason (out of reach, a payload the motors cannot hold, ...).
+    """
     if task.time_optimal is None or task.motions is not None:
         return task
     # here, not at the top: scipy's optimiser stays off the import of every trajectory user
@@ -315,7 +321,8 @@ class MotionPlan:
 
     def append_task(self, task, cycle=0, waypoint=0):
         """Append ``task`` from waypoint ``waypoint`` of cycle ``cycle`` (0-based) to its end:
-        a move to each waypoint, then its dwell."""
+        a move to each waypoint, then its dwell.
+        """
         for target in task.waypoints:
             self.check_target(target)
         if task.time_optimal is not None and task.motions is None:
@@ -332,7 +339,8 @@ class MotionPlan:
     def append_motion(self, motion, label='motion', cycle=None, waypoint=None):
         """Append a precomputed rest-to-rest ``motion`` (``at_time(t)`` -> (p, v, a),
         ``duration``, ``start`` and ``end`` (3,) m), preceded by a move to its start when
-        the plan ends elsewhere; returns its Segment."""
+        the plan ends elsewhere; returns its Segment.
+        """
         if not np.allclose(self.final_position, motion.start, rtol=0.0, atol=1e-9):
             self.append_move(motion.start, f'{label} (to its start)', cycle, waypoint)
         self.check_target(motion.end)
@@ -346,7 +354,8 @@ class MotionPlan:
         progress, or the waypoint after the dwell in progress; None outside a task (a goal,
         a hold, after the end).  ``waypoint`` may equal the number of waypoints: the cycle
         is done.  Before the start (t < 0: a plan that starts ahead of the clock) the task
-        ahead is that of the first segment."""
+        ahead is that of the first segment.
+        """
         t = max(t, 0.0)
         for seg in self.segments:
             if seg.start <= t < seg.end and seg.cycle is not None:
@@ -383,7 +392,8 @@ class MotionPlan:
 
         Only the segment in progress at ``t`` is kept of the past; what came before becomes
         one dwell at that segment's start (sampling the past then gives that position), so a
-        stream of goals does not grow the plan."""
+        stream of goals does not grow the plan.
+        """
         goal = self.check_target(goal)
         p, v, a = self.sample(t)
         traj = self._plan(p, v, a, goal)
@@ -409,7 +419,8 @@ class MotionPlan:
 
 def plan_task(robot, task, limits=None, margin=0.0, start=None):
     """A :class:`MotionPlan` for ``task`` from ``start`` (default: task.start, else its first
-    waypoint).  ``limits`` override the task's own."""
+    waypoint).  ``limits`` override the task's own.
+    """
     limits = limits or task.limits
     if limits is None:
         raise TrajectoryError(f'{task.source}: no motion limits given')

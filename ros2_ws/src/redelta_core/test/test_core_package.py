@@ -1,6 +1,9 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
 """redelta_core as a package (colcon test): every module imports without rclpy (the core is
 pure numpy/scipy), the ``redelta`` console script is declared, and a shipped robot loads
-and closes its loops."""
+and closes its loops.
+"""
 
 import importlib
 import pkgutil

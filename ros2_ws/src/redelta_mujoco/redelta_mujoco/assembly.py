@@ -1,3 +1,5 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
 """The assembled linkage at a platform state: every joint of the MJCF model (mjcf.py) from the
 platform position p (3,) m and velocity v (3,) m/s, base frame.
 
@@ -22,7 +24,8 @@ class Assembly:
     """q (n,) rad, qdot (n,) rad/s; per rod (2n, in the order arm 0 side a, arm 0 side b, ...):
     quaternion (2n, 4) of the ball joint, angular velocity (2n, 3) rad/s of the rod relative
     to its upper arm in the rod's frame, its start S (2n, 3) and end E (2n, 3), m, base
-    frame."""
+    frame.
+    """
 
     q: np.ndarray
     qdot: np.ndarray
@@ -66,7 +69,8 @@ def quaternion_matrix(quat):
 
 def assemble(robot, position, velocity, width):
     """:class:`Assembly` of ``robot`` at platform ``position`` (3,) m, ``velocity`` (3,) m/s,
-    rods ``width`` m apart (scalar or (n,)).  Raises UnreachableError naming the arm."""
+    rods ``width`` m apart (scalar or (n,)).  Raises UnreachableError naming the arm.
+    """
     p = np.asarray(position, dtype=float)
     v = np.asarray(velocity, dtype=float)
     q = robot.inverse_kinematics(p)

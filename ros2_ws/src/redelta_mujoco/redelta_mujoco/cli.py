@@ -1,3 +1,5 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
 """Subcommands of the ``redelta`` command (entry point group 'redelta.commands'):
 
     redelta mjcf ROBOT.yaml -o robot.xml       the MJCF, for MuJoCo's own viewer
@@ -8,6 +10,8 @@
                                                MuJoCo (needs an OpenGL backend: MUJOCO_GL=egl,
                                                the default here, or osmesa; without one it says
                                                so in one line and exits 2)
+
+Each is registered by this package's entry points; ``redelta --help`` lists them.
 """
 
 import os
@@ -110,7 +114,8 @@ def write_render(args):
 
 def render(sim, width, height):
     """The picture (height, width, 3) uint8 of ``sim``'s current state, seen from above and
-    aside; or the reason (str) when MuJoCo has no OpenGL backend here."""
+    aside; or the reason (str) when MuJoCo has no OpenGL backend here.
+    """
     mujoco = sim._mj
     try:
         renderer = mujoco.Renderer(sim.model, height, width)
@@ -131,7 +136,8 @@ def render(sim, width, height):
 def render_frames(robot, positions, folder, every=100, size=(480, 360)):
     """PNG frames of the linkage at ``positions`` ((k, 3) m, e.g. the platform poses a run
     recorded; NaN rows skipped), one every ``every`` rows, as folder/frame_0000.png, ...
-    Returns (frames written, None) or (0, the reason when MuJoCo has no OpenGL backend)."""
+    Returns (frames written, None) or (0, the reason when MuJoCo has no OpenGL backend).
+    """
     import numpy as np
     os.environ.setdefault('MUJOCO_GL', 'egl')
     try:

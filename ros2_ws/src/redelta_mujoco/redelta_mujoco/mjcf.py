@@ -1,3 +1,5 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
 """MJCF of an n-arm Delta: the real closed-chain linkage, for MuJoCo.
 
 From a :class:`redelta_core.Robot` (base frame, SI units, docs/model.md conventions):
@@ -61,7 +63,8 @@ def build_mjcf(robot, timestep=0.001, parallelogram_width=None, payload=0.0,
     the keyframe 'assembled' (for MuJoCo's viewer): :class:`redelta_mujoco.MujocoDelta`
     assembles any pose.
     Raises ValueError for a width that is not positive and finite, or an unreachable
-    reference position."""
+    reference position.
+    """
     n = robot.n
     if parallelogram_width is None:
         parallelogram_width = robot.parallelogram_width
@@ -161,7 +164,8 @@ def build_mjcf(robot, timestep=0.001, parallelogram_width=None, payload=0.0,
 
 def assembled_qpos(assembly, position):
     """MuJoCo qpos of the model in the order build_mjcf writes the joints: per arm the hinge
-    then its two balls (w, x, y, z), then the platform's free joint (position, identity)."""
+    then its two balls (w, x, y, z), then the platform's free joint (position, identity).
+    """
     qpos = []
     for i, q in enumerate(assembly.q):
         qpos.append(float(q))

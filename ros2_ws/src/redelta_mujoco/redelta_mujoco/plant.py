@@ -1,3 +1,5 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
 """MujocoPlant: the plant node's simulator interface (that of
 :class:`redelta_core.simulation.PlantSimulator`) on the MuJoCo linkage, so that the plant
 node can run either engine with everything else unchanged (lockstep, real time, payload,
@@ -22,7 +24,8 @@ from .simulator import MujocoDelta
 class MujocoPlant:
     """robot: the plant's Robot; dt: s per step; position (3,) m, velocity (3,) m/s at the
     start; friction: a :class:`redelta_core.simulation.Friction` (viscous, Coulomb; scalars or
-    (n,)); position_noise (rad) and velocity_noise (rad/s): seeded Gaussian sensor noise."""
+    (n,)); position_noise (rad) and velocity_noise (rad/s): seeded Gaussian sensor noise.
+    """
 
     engine = 'mujoco'
 
@@ -71,7 +74,8 @@ class MujocoPlant:
     def step(self, tau, external_force=None):
         """Advance dt with ``tau`` (n,) N m held, plus ``external_force`` (3,) N on the
         platform (base frame) or None; returns the applied torque.  Raises UnreachableError
-        (the state unchanged) when the step would leave the workspace."""
+        (the state unchanged) when the step would leave the workspace.
+        """
         applied, self.limited = self.limit(tau)
         data = self.sim.data
         saved = (data.qpos.copy(), data.qvel.copy(), data.act.copy(), data.time,
@@ -96,7 +100,8 @@ class MujocoPlant:
 
     def measure(self):
         """q (n,) rad and qdot (n,) rad/s of the actuated joints (with the seeded noise) and
-        the torque applied during the last step."""
+        the torque applied during the last step.
+        """
         return sensor_reading(self._rng, self.sim.joint_positions(),
                               self.sim.joint_velocities(), self.applied,
                               self.position_noise, self.velocity_noise)

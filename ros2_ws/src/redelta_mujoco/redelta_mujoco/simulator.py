@@ -1,3 +1,5 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
 """MujocoDelta: the closed-chain linkage of a redelta robot simulated by MuJoCo.
 
     sim = MujocoDelta(load_robot('config/robots/4n-3.yaml'), dt=0.001)
@@ -81,7 +83,8 @@ class MujocoDelta:
     # ------------------------------------------------------------------ state
     def reset(self, position, velocity=None):
         """Assemble the linkage at platform ``position`` (3,) m with ``velocity`` (3,) m/s
-        (default rest); time and step count start again.  Raises UnreachableError."""
+        (default rest); time and step count start again.  Raises UnreachableError.
+        """
         p = np.asarray(position, dtype=float)
         v = np.zeros(3) if velocity is None else np.asarray(velocity, dtype=float)
         self._set_state(p, v)
@@ -126,7 +129,8 @@ class MujocoDelta:
 
     def platform_orientation(self):
         """Platform orientation quaternion (w, x, y, z): the parallelograms keep it (1, 0,
-        0, 0)."""
+        0, 0).
+        """
         return self.data.qpos[self._free_qpos + 3:self._free_qpos + 7].copy()
 
     def loop_violation(self):
@@ -144,7 +148,8 @@ class MujocoDelta:
     # ------------------------------------------------------------------ dynamics
     def limit(self, tau):
         """(applied torque (n,), limited (n,) bool): clipped to the limits; a non-finite
-        entry gives 0."""
+        entry gives 0.
+        """
         tau = np.asarray(tau, dtype=float)
         if tau.shape != (self.robot.n,):
             raise ValueError(f'tau: expected shape ({self.robot.n},), got {tau.shape}')
@@ -154,7 +159,8 @@ class MujocoDelta:
 
     def step(self, tau):
         """Advance dt with ``tau`` (n,) N m held (clipped to the limits); returns the applied
-        torque (n,)."""
+        torque (n,).
+        """
         applied, _ = self.limit(tau)
         self.data.ctrl[:] = applied
         for _ in range(self.substeps):
@@ -179,7 +185,8 @@ class MujocoDelta:
         central difference of J qdot along qdot.  'soft': what mj_forward gives, the
         acceleration the simulation integrates; MuJoCo's soft constraints at their hardest
         impedance (0.9999) and without the Jdot qdot term, which the constraint
-        stabilisation makes up for over the next steps."""
+        stabilisation makes up for over the next steps.
+        """
         if constraints not in ('hard', 'soft'):
             raise ValueError(f"constraints: expected 'hard' or 'soft', got {constraints!r}")
         saved = (self.data.qpos.copy(), self.data.qvel.copy(), self.data.ctrl.copy(),

@@ -1,6 +1,9 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
 """redelta_mujoco as a package (colcon test): it imports without rclpy, and the MJCF it builds
 for a shipped robot compiles in MuJoCo and assembles at the start pose with its loops
-closed."""
+closed.
+"""
 
 import subprocess
 import sys

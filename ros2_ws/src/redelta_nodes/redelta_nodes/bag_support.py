@@ -1,3 +1,5 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
 """Helpers shared by the bag nodes: message classes from type names, QoS conversion.
 
 rosidl_runtime_py is not part of the PyPI wheels, so message classes are imported from their
@@ -19,7 +21,8 @@ class UnknownTypeError(LookupError):
 
 def message_class(type_name, topic=None):
     """The rclpy message class of 'pkg/msg/Type' (also 'pkg/Type').  Raises UnknownTypeError
-    naming the topic and type."""
+    naming the topic and type.
+    """
     parts = type_name.split('/')
     where = f'topic {topic}: ' if topic else ''
     if len(parts) == 2:
@@ -57,7 +60,8 @@ def bag_qos(profile):
 def replay_qos(offered, depth):
     """Publisher QoS for replaying a topic recorded with ``offered`` (rosbags Qos list): reliable
     unless every recorded publisher was best effort, transient local if every one was; keep last
-    ``depth``."""
+    ``depth``.
+    """
     reliability = ReliabilityPolicy.RELIABLE
     durability = DurabilityPolicy.VOLATILE
     if offered:

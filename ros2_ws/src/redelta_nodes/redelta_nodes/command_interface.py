@@ -1,3 +1,5 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
 """Which topics carry the joint commands and states: redelta's own, or ros2_control's.
 
 ``command_interface: joint_command`` (default): the distributor publishes sensor_msgs/JointState
@@ -73,7 +75,8 @@ class CommandInterface:
     @classmethod
     def from_parameters(cls, joint_names, params):
         """From a node's :func:`interface_specs` values; StartupError when
-        ``controller_joints`` are not the robot's joints, each once."""
+        ``controller_joints`` are not the robot's joints, each once.
+        """
         names = tuple(joint_names)
         joints = tuple(params['controller_joints']) or names
         if params['command_interface'] == 'ros2_control' and sorted(joints) != sorted(names):
@@ -104,7 +107,8 @@ class CommandInterface:
     def state_input(self, fields=JOINT_FIELDS, sent_fields=JOINT_FIELDS):
         """Reader of the state topic: ``read(data) -> (stamp ns, one (n,) array per field of
         fields, robot order)``; the fast path for states with ``sent_fields`` in ``joints``
-        order (:class:`redelta_nodes.wire.JointStateInput`)."""
+        order (:class:`redelta_nodes.wire.JointStateInput`).
+        """
         return JointStateInput(self.joint_names, fields, sent_fields,
                                ignore_unknown=self.ros2_control, sent_names=self.joints)
 
@@ -116,7 +120,8 @@ class CommandInterface:
 
     def command_encoder(self):
         """``encode(ns, tau) -> bytes`` of a command for the state stamped ``ns`` (tau (n,)
-        N m, robot order)."""
+        N m, robot order).
+        """
         if self.ros2_control:
             layout, order = effort_array_layout(len(self.joints)), self.order
             return lambda ns, tau: layout.encode(np.asarray(tau)[order].tolist())

@@ -1,3 +1,5 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
 """Plumbing shared by the redelta nodes: clean start/stop, diagnostics, dropped messages."""
 
 import signal
@@ -50,7 +52,8 @@ class StopSignal:
     first signal only sets the request (and calls ``on_stop`` callbacks, e.g. to end a
     wall-clock wait); a second SIGINT raises KeyboardInterrupt, for a node that does not
     stop.  :meth:`install` needs ``rclpy.init(signal_handler_options=SignalHandlerOptions.NO)``
-    (:func:`init_ros`)."""
+    (:func:`init_ros`).
+    """
 
     def __init__(self):
         self.event = threading.Event()
@@ -87,7 +90,8 @@ def spin(executor, kind, stop, node):
     creates a timer per spin_once with a timeout, so it waits without one and a steady wake
     timer on ``node`` bounds how long a stop request waits (0.2 s).  An exception that escapes
     a callback anyway (the node's callbacks are guarded, see node_base) is counted by the
-    node's guard and the loop goes on."""
+    node's guard and the loop goes on.
+    """
     guard = getattr(node, 'guard', None)
 
     def once(**kwargs):
@@ -114,14 +118,16 @@ def run_node(factory, args=None, name='redelta node'):
     """Init rclpy (:func:`init_ros`), build the node with ``factory()``, spin the executor its
     ``executor`` parameter names (SingleThreadedExecutor for nodes without one) until SIGINT,
     SIGTERM or shutdown, then destroy the node and shut down.  A StartupError is logged as
-    one clear line and the process exits with status 2 (no traceback)."""
+    one clear line and the process exits with status 2 (no traceback).
+    """
     return run_nodes([factory], args, name)
 
 
 def run_nodes(factories, args=None, name='redelta node'):
     """:func:`run_node` for several nodes in one process: each of ``factories`` builds one
     node (in order), and one executor spins them all.  Their ``executor`` parameters must
-    agree (a StartupError names them otherwise)."""
+    agree (a StartupError names them otherwise).
+    """
     stop = init_ros(args)
     nodes = []
     code = 0
@@ -156,7 +162,8 @@ def run_nodes(factories, args=None, name='redelta node'):
 
 class Diagnostics:
     """Publishes one DiagnosticStatus named '<namespace>/<node>' on /diagnostics, at most every
-    ``period`` s of steady time unless forced (an event)."""
+    ``period`` s of steady time unless forced (an event).
+    """
 
     def __init__(self, node, hardware_id, period=0.5):
         self.node = node
@@ -183,7 +190,8 @@ class Diagnostics:
 class ThrottledLog:
     """Logs at most once per ``period`` s per key.  rclpy's own throttle_duration_sec still
     inspects the caller's frame on every call (about 0.7 ms), far too slow for a 1 kHz
-    loop, so the time check comes first here."""
+    loop, so the time check comes first here.
+    """
 
     def __init__(self, logger, period=1.0):
         self.logger = logger
@@ -203,7 +211,8 @@ def log_at(logger, level, text):
     rclpy remembers the severity of each call site (file and line) and raises ValueError when
     the same call site logs at another severity, so each severity has its own call here (one
     ``getattr(logger, level)(text)`` would raise as soon as two severities passed through
-    it)."""
+    it).
+    """
     if level == 'error':
         logger.error(text)
     elif level == 'warning':
@@ -218,7 +227,8 @@ def log_at(logger, level, text):
 
 class DropCounter:
     """Counts dropped messages per topic, logs a throttled warning and keeps the last reason
-    for the diagnostics."""
+    for the diagnostics.
+    """
 
     def __init__(self, node, diagnostics=None, throttle=1.0):
         self.node = node

@@ -1,8 +1,10 @@
-"""container: several redelta nodes in one process, spun by one executor (the role of an
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
+r"""container: several redelta nodes in one process, spun by one executor (the role of an
 rclcpp component container, for rclpy nodes).
 
-    ros2 run redelta_nodes container \\
-        --node plant --ros-args --params-file config/nodes/plant.yaml -p rate:=1000.0 \\
+    ros2 run redelta_nodes container \
+        --node plant --ros-args --params-file config/nodes/plant.yaml -p rate:=1000.0 \
         --node distributor --ros-args --params-file config/nodes/distributor.yaml
 
 Each ``--node NAME`` (one of NODE_CLASSES) builds that node with the arguments that follow it,
@@ -39,7 +41,8 @@ class UsageError(ValueError):
 
 def parse_arguments(argv):
     """(global arguments, [(node name, its cli_args)]) from ``argv`` (without the program
-    name).  Raises UsageError."""
+    name).  Raises UsageError.
+    """
     global_args, nodes = [], []
     words = list(argv)
     i = 0

@@ -1,6 +1,9 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
 """Message <-> numpy conversions with validation (a bad message raises MessageError naming the
 field, the node drops it and reports why).  Times are integer nanoseconds so that stamps of
-the same lockstep step compare exactly."""
+the same lockstep step compare exactly.
+"""
 
 import math
 
@@ -34,7 +37,8 @@ def stamp_problem(ns, now_ns, newest_ns, max_age_ns, max_ahead_ns, age_name=None
     (this node's clock), or None.  Taken: not older than ``max_age_ns``, at most
     ``max_ahead_ns`` in the future (clock offsets between hosts, scheduling), and after
     ``newest_ns``, the newest stamp taken so far (None: nothing yet).  ``age_name`` and
-    ``ahead_name``: the parameters that set the two limits, named in the reason."""
+    ``ahead_name``: the parameters that set the two limits, named in the reason.
+    """
     if ns > now_ns + max_ahead_ns:
         limit = '' if ahead_name is None else \
             f' (more than {ahead_name} = {max_ahead_ns * 1e-9:g} s)'
@@ -52,7 +56,8 @@ def stamp_problem(ns, now_ns, newest_ns, max_age_ns, max_ahead_ns, age_name=None
 def loop_residual_problem(residual, limit, position_finite=True):
     """Why joint angles whose arm loops close with the RMS residual ``residual`` (m) admit no
     platform pose, or None: the residual is above ``limit`` (the max_loop_residual parameter)
-    or not a number, or their forward kinematics gave no finite position."""
+    or not a number, or their forward kinematics gave no finite position.
+    """
     if position_finite and residual <= limit:
         return None
     return (f'position: joint angles of no platform pose (loop closure off by {residual:.3g} '
@@ -61,7 +66,8 @@ def loop_residual_problem(residual, limit, position_finite=True):
 
 def brief(items, count=6, length=40):
     """A short repr of a list for an error text: at most ``count`` items, each string cut to
-    ``length`` characters (a hostile message may carry megabytes of names)."""
+    ``length`` characters (a hostile message may carry megabytes of names).
+    """
     items = list(items[:count + 1]) if hasattr(items, '__getitem__') else list(items)
     shown = [x[:length] + '...' if isinstance(x, str) and len(x) > length else x
              for x in items[:count]]
@@ -125,7 +131,8 @@ class JointStateReader:
 
 def read_reference(msg):
     """trajectory_msgs/MultiDOFJointTrajectory (one point, joint 'platform', base frame) ->
-    p, v, a (3,)."""
+    p, v, a (3,).
+    """
     if msg.header.frame_id not in ('', BASE_FRAME):
         raise MessageError(f'header.frame_id: expected {BASE_FRAME!r} (or empty), got '
                            f'{msg.header.frame_id[:40]!r}')
@@ -179,7 +186,8 @@ def read_vector3(vec, field):
 
 def read_wrench(msg, field='wrench'):
     """geometry_msgs/WrenchStamped in the base frame -> force (3,) N.  The torque part must be
-    finite too (the platform only translates, so a torque does nothing and is ignored)."""
+    finite too (the platform only translates, so a torque does nothing and is ignored).
+    """
     if msg.header.frame_id not in ('', BASE_FRAME):
         raise MessageError(f'header.frame_id: expected {BASE_FRAME!r} (or empty), got '
                            f'{msg.header.frame_id[:40]!r}')

@@ -1,3 +1,5 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
 """distributor node: task-space feedback plus feedforward, then the redundancy-resolving QP.
 
 Inputs: ``joint_states`` (measured q, qdot and the effort the plant applied), ``reference``
@@ -75,7 +77,8 @@ EVENTS_KEPT = 20
 def _at(buffer, stamp, timeout):
     """The value of ``buffer`` (a StampBuffer of arrays or tuples of arrays) at ``stamp``:
     linear in time between the two samples that bracket it, the nearest one when it is
-    within ``timeout`` (ns) beyond them, else None."""
+    within ``timeout`` (ns) beyond them, else None.
+    """
     below, above = buffer.around(stamp)
     if below is not None and above is not None and above[0] > below[0]:
         w = (stamp - below[0]) / (above[0] - below[0])
@@ -144,7 +147,8 @@ def parameter_specs():
 class DistributorNode(ControlNode):
     def __init__(self, **node_options):
         """``node_options``: rclpy Node keyword arguments (``cli_args`` of this node in a
-        shared process, see :mod:`redelta_nodes.container`)."""
+        shared process, see :mod:`redelta_nodes.container`).
+        """
         super().__init__('distributor', namespace=DEFAULT_NAMESPACE, **node_options)
         self.params = ParameterSet(self, parameter_specs(), self._on_change)
         prm = self.params
@@ -217,7 +221,8 @@ class DistributorNode(ControlNode):
 
     def _watch_states(self, timeout):
         """Real time: check for states that stopped twice per ``timeout`` (a slower check
-        would miss a stream that runs shorter than its period)."""
+        would miss a stream that runs shorter than its period).
+        """
         if self.stale_timer is not None:
             self.destroy_timer(self.stale_timer)
         self.stale_timer = self.create_timer(min(max(timeout / 2, 0.002), 0.25),
@@ -286,7 +291,8 @@ class DistributorNode(ControlNode):
 
     def _on_real_time_state(self, ns, q, qd, effort):
         """Real time: answer the state at once, with the reference and feedforward of its
-        own time (interpolated between the two that bracket it), stamped with its stamp."""
+        own time (interpolated between the two that bracket it), stamped with its stamp.
+        """
         newest = None if self.latest_state is None else self.latest_state[0]
         reason = stamp_problem(ns, time.time_ns(), newest,
                                int(self.params['state_timeout'] * NS),
@@ -315,7 +321,8 @@ class DistributorNode(ControlNode):
 
     def _real_time_input(self, topic, ns):
         """Whether a real-time reference or feedforward stamped ``ns`` can be taken: not older
-        than reference_timeout, not more than max_lead ahead (they come ahead of their time)."""
+        than reference_timeout, not more than max_lead ahead (they come ahead of their time).
+        """
         reason = stamp_problem(ns, time.time_ns(), None,
                                int(self.params['reference_timeout'] * NS),
                                int(self.params['max_lead'] * NS), 'reference_timeout',
@@ -354,7 +361,8 @@ class DistributorNode(ControlNode):
 
     def _check_failures(self, effort):
         """Feed the applied effort of the state a command is computed from to the detector
-        (the effort the plant applied with our previous command)."""
+        (the effort the plant applied with our previous command).
+        """
         if self.last_command is None or not self.params['failure_detection']:
             return
         new = self.detector.update(self.last_command[1], effort)
@@ -407,7 +415,8 @@ class DistributorNode(ControlNode):
         torque the plant applied, for the failure detector).  ``lead`` s: the reference is for
         that much later than the state, which is predicted to then as p + v lead.  Returns
         False, commanding nothing, when the state admits no platform estimate (joint angles
-        no robot pose has)."""
+        no robot pose has).
+        """
         started = time.perf_counter()
         try:
             state = self.state_estimator.estimate(q, qd)
@@ -448,7 +457,8 @@ class DistributorNode(ControlNode):
 
     def _subscribers_ready(self):
         """Whether joint_command has its ``wait_for_subscribers`` readers (checked until it
-        first has them: later departures do not stop the loop)."""
+        first has them: later departures do not stop the loop).
+        """
         if not self.subscribers_ready:
             self.subscribers_ready = (not self.lockstep or self.pub.get_subscription_count()
                                       >= self.params['wait_for_subscribers'])

@@ -1,3 +1,5 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
 """kinematics node: inverse kinematics, Jacobian and inverse dynamics of each reference.
 
 For every ``reference`` (platform p, v, a) it publishes, with the same stamp:
@@ -38,7 +40,8 @@ def parameter_specs():
 class KinematicsNode(ControlNode):
     def __init__(self, **node_options):
         """``node_options``: rclpy Node keyword arguments (``cli_args`` of this node in a
-        shared process, see :mod:`redelta_nodes.container`)."""
+        shared process, see :mod:`redelta_nodes.container`).
+        """
         super().__init__('kinematics', namespace=DEFAULT_NAMESPACE, **node_options)
         self.params = ParameterSet(self, parameter_specs())
         self.robot = load_robot_parameter(self.params['robot'], self.params['payload_mass'])

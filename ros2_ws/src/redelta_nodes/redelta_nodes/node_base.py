@@ -1,3 +1,5 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
 """The base of every redelta node: callbacks that cannot kill it, a checked /clock, and a watch
 on the writers of its control topics.
 
@@ -62,7 +64,8 @@ class CallbackGuard:
 
     def wrap(self, name, callback):
         """``callback`` guarded; the signature is kept (rclpy inspects it to decide whether a
-        subscription callback also takes the message info)."""
+        subscription callback also takes the message info).
+        """
         @functools.wraps(callback)
         def guarded(*args):
             try:
@@ -74,7 +77,8 @@ class CallbackGuard:
 
     def wrap_service(self, name, callback):
         """A service callback that answers with the (empty) response it was handed when
-        ``callback`` raises: rclpy would otherwise fail on a None response."""
+        ``callback`` raises: rclpy would otherwise fail on a None response.
+        """
         @functools.wraps(callback)
         def guarded(request, response):
             try:
@@ -139,7 +143,8 @@ class ControlNode(Node):
     """rclpy Node whose subscriptions, timers and services run under a :class:`CallbackGuard`
     (``self.guard``) and whose /clock subscriptions drop unrepresentable times (counted in
     ``self.clock_rejected``; ``self.drops``, a DropCounter, gets them too once the subclass
-    has made one)."""
+    has made one).
+    """
 
     def __init__(self, node_name, **kwargs):
         # before Node.__init__: it creates the parameter services and the time source
@@ -152,7 +157,8 @@ class ControlNode(Node):
 
     def input_values(self, values):
         """``values`` with the input health: writer conflicts, dropped messages (needs
-        ``self.drops``), callback errors."""
+        ``self.drops``), callback errors.
+        """
         if self.watch is not None and self.watch.problem:
             values['publisher_conflicts'] = self.watch.problem
         if self.drops is not None:
@@ -163,7 +169,8 @@ class ControlNode(Node):
     def publish_status(self, values, *states, ok='running'):
         """Publish the node's status on ``self.diagnostics``: a writer conflict first (ERROR),
         then the first of ``states`` ((level, text) or None) that is given, then a callback
-        error, then a dropped message (WARN), else OK with the text ``ok``."""
+        error, then a dropped message (WARN), else OK with the text ``ok``.
+        """
         if self.watch is not None and self.watch.problem:
             status = (ERROR, self.watch.problem)
         else:
@@ -210,7 +217,8 @@ class ControlNode(Node):
 def _known_parameter_types(callback, per_parameter):
     """A set-parameters service callback that refuses a request holding a parameter type code
     rcl_interfaces does not define (rclpy itself would raise ValueError parsing it), with one
-    failed result per parameter (set_parameters) or one for all (atomically)."""
+    failed result per parameter (set_parameters) or one for all (atomically).
+    """
     @functools.wraps(callback)
     def checked(request, response):
         bad = [p.value.type for p in request.parameters if p.value.type not in PARAMETER_TYPES]

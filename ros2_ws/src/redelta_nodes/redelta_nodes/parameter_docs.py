@@ -1,3 +1,5 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
 """The parameter tables of docs/nodes.md and docs/bags.md, generated from the nodes'
 parameter specs.
 

@@ -1,3 +1,5 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
 """Declared-and-validated node parameters.
 
 Every parameter is declared once with a ParameterDescriptor (description, range for numbers,
@@ -27,7 +29,8 @@ class StartupError(RuntimeError):
 class Spec:
     """One parameter: ``default`` fixes its type (use 'int_array' or 'string_array' as kind
     for arrays that may be empty; their default is the empty list).
-    ``check(value) -> reason or None`` adds semantic checks."""
+    ``check(value) -> reason or None`` adds semantic checks.
+    """
 
     name: str
     default: object
@@ -119,7 +122,8 @@ class ParameterSet:
 
     def _on_set(self, params):
         """rclpy's set-parameters callback: all of ``params`` are accepted or none.  Never
-        raises (a request from any peer on the domain ends up here)."""
+        raises (a request from any peer on the domain ends up here).
+        """
         try:
             return self._check_and_apply(params)
         except Exception as exc:
@@ -181,7 +185,8 @@ def one_of(*choices):
 def resolve_config(path, kind):
     """Find a config file: as given (relative to the working directory), then in
     $REDELTA_CONFIG_DIR/<kind>/, then share/redelta_bringup/config/<kind>/ of every prefix
-    in $AMENT_PREFIX_PATH.  A bare name like '4n-3' gets '.yaml' appended."""
+    in $AMENT_PREFIX_PATH.  A bare name like '4n-3' gets '.yaml' appended.
+    """
     candidates = [Path(path)]
     name = Path(path).name if Path(path).suffix else Path(path).name + '.yaml'
     roots = [os.environ.get('REDELTA_CONFIG_DIR', '')]

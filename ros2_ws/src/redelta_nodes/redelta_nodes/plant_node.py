@@ -1,3 +1,5 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
 """plant node: the simulated robot (exact forward dynamics, fixed-step RK4, zero-order hold).
 
 Its own robot YAML (``robot``, plus ``payload_mass``, friction, a torque-limit scale and seeded
@@ -121,7 +123,8 @@ def parameter_specs():
 class PlantNode(ControlNode):
     def __init__(self, **node_options):
         """``node_options``: rclpy Node keyword arguments (``cli_args`` of this node in a
-        shared process, see :mod:`redelta_nodes.container`)."""
+        shared process, see :mod:`redelta_nodes.container`).
+        """
         super().__init__('plant', namespace=DEFAULT_NAMESPACE, **node_options)
         self.params = ParameterSet(self, parameter_specs(), self._on_change)
         prm = self.params
@@ -376,7 +379,8 @@ class PlantNode(ControlNode):
         """Real time: the simulated time follows the wall clock.  A late tick integrates
         every step that is due (the same command, zero-order hold), so physics never slows
         down with a loaded machine; beyond MAX_CATCH_UP steps the simulation slips instead
-        (counted in ``time_slips``)."""
+        (counted in ``time_slips``).
+        """
         now_ns = time.time_ns()
         if self.rt_origin is None:
             self.rt_origin = now_ns - self.sim.steps * self.dt_ns

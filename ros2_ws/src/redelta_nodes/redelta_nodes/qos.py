@@ -1,3 +1,5 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
 """QoS profiles of the redelta topics (why each is chosen: docs/nodes.md, "QoS").
 
 - CONTROL: joint_command, joint_states, external_wrench, /clock.  Reliable, keep-last 1000,

@@ -1,3 +1,5 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
 """recorder: record topics as raw CDR into a rosbag2 bag (MCAP default, sqlite3 on request).
 
 Subscribes raw (the serialized bytes DDS delivered, never deserialised) to the topics listed in
@@ -56,7 +58,8 @@ def _clock_ns(data):
     """Time (ns) of a serialized rosgraph_msgs/Clock: builtin_interfaces/Time (int32 sec,
     uint32 nanosec) right after the 4-byte CDR encapsulation header (byte 1: 1 little, 0 big
     endian); None for bytes that hold no valid time (too short, sec < 0, nanosec >= 10^9: a
-    raw subscription gets whatever a peer sent)."""
+    raw subscription gets whatever a peer sent).
+    """
     if len(data) < 12:
         return None
     order = 'little' if data[1] == 1 else 'big'
@@ -219,7 +222,8 @@ class RecorderNode(ControlNode):
         """Take what is queued on every recorded topic now (at most DRAIN_BATCH each), with
         the subscription handles as rclpy's executor does (rclpy 7.1).  One executor
         wake-up per message costs far more than writing it; this way one wake-up serves all
-        topics, and a backlog is cleared at once."""
+        topics, and a backlog is cleared at once.
+        """
         for sub, cls, handle in self._takers:
             with sub.handle:
                 for _ in range(DRAIN_BATCH):
@@ -233,7 +237,8 @@ class RecorderNode(ControlNode):
     def _subscribe_clock(self):
         """/clock from the start, twice: reliable (no sample lost from a reliable clock
         publisher, the usual case) and best effort (matches any publisher, e.g. ros2 bag play
-        --clock); a sample that comes through both is used once.  Recorded when wanted."""
+        --clock); a sample that comes through both is used once.  Recorded when wanted.
+        """
         from rosgraph_msgs.msg import Clock as ClockMsg
         self._clock_handle = None
         if self.wanted(CLOCK_TOPIC):
@@ -261,7 +266,8 @@ class RecorderNode(ControlNode):
 
     def _clock_sample(self, data, info, sub_index):
         """One /clock sample: remember (DDS source or reception time, sim time), sorted by
-        time; record it if wanted."""
+        time; record it if wanted.
+        """
         value = _clock_ns(data)
         if value is None:
             self._warn_once('/clock invalid', '/clock: a sample that holds no valid time was '
@@ -289,7 +295,8 @@ class RecorderNode(ControlNode):
     def _drain_clock(self):
         """Take every /clock sample DDS already holds (the executor hands out one per
         subscription per wake-up, so the clock queue may lag behind another topic's).  Uses
-        the subscription handle as rclpy's executor does (rclpy 7.1)."""
+        the subscription handle as rclpy's executor does (rclpy 7.1).
+        """
         from rosgraph_msgs.msg import Clock as ClockMsg
         for i, sub in enumerate(self._clock_subs):
             with sub.handle:
@@ -299,7 +306,8 @@ class RecorderNode(ControlNode):
     def _clock_certain_until(self):
         """Every /clock sample up to this time has arrived: samples of one publisher arrive in
         order through one subscription, and the reliable one loses none (the best-effort one
-        only counts when no reliable publisher is matched)."""
+        only counts when no reliable publisher is matched).
+        """
         reliable = self._clock_subs[0]
         return self._clock_latest[0 if reliable.get_publisher_count() else 1]
 
@@ -312,7 +320,8 @@ class RecorderNode(ControlNode):
         independent of the order in which the executor hands out callbacks.  The message waits
         in ``_pending`` until that value is certain: until a /clock stamped after it arrived
         (/clock samples of one publisher arrive in order, and /clock may travel a moment
-        longer than the message did) or SETTLE_NS of wall time passed."""
+        longer than the message did) or SETTLE_NS of wall time passed.
+        """
         if not self.use_sim_time:
             self.bag.write(handle, info.get('received_timestamp')
                            or self.get_clock().now().nanoseconds, data)
@@ -322,7 +331,8 @@ class RecorderNode(ControlNode):
 
     def settle(self, everything=False):
         """Write the pending sim-time messages whose stamp is certain (all with
-        ``everything``)."""
+        ``everything``).
+        """
         if not self._pending:
             return
         self._drain_clock()

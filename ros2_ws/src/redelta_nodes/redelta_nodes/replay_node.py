@@ -1,3 +1,5 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
 """replay: publish the raw messages of a rosbag2 bag at their recorded timing.
 
 Reads a bag (MCAP or sqlite3, plain or split; from the recorder or from ``ros2 bag record``)
@@ -169,7 +171,8 @@ class ReplayNode(ControlNode):
     # -- sim time -----------------------------------------------------------------------------
     def _sim_poll(self):
         """Subscribe to /clock once a publisher exists (with its reliability, so no clock tick
-        is lost to a QoS mismatch), and release what a gated /clock held back."""
+        is lost to a QoS mismatch), and release what a gated /clock held back.
+        """
         if self._clock_sub is None:
             offered = [i.qos_profile for i in self.get_publishers_info_by_topic(CLOCK_TOPIC)]
             if not offered:
@@ -204,7 +207,8 @@ class ReplayNode(ControlNode):
     def wall_playback(self):
         """Publish at the scheduled wall-clock times; returns when finished or stopped.  Runs
         in the main thread with no executor spinning meanwhile (nothing to take: the wall-clock
-        replay subscribes to nothing), so no other Python work delays a message."""
+        replay subscribes to nothing), so no other Python work delays a message.
+        """
         while not self.subscribers_ready():
             if self.stop_event.wait(0.02):
                 return

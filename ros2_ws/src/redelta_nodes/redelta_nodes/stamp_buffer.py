@@ -1,3 +1,5 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
 """Samples keyed by their stamp, for a consumer that takes them in stamp order."""
 
 from bisect import bisect_right, insort
@@ -53,7 +55,8 @@ class StampBuffer:
 
     def around(self, stamp):
         """((stamp, value) of the largest stamp <= ``stamp``, and of the smallest >= it),
-        each None when there is none."""
+        each None when there is none.
+        """
         i = bisect_right(self._stamps, stamp)
         below = (self._stamps[i - 1], self._values[self._stamps[i - 1]]) if i else None
         if below is not None and below[0] == stamp:

@@ -1,3 +1,5 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
 """trajectory node: jerk-limited, time-optimal platform reference with ruckig.
 
 Plays a task (config/tasks/*.yaml: waypoints, dwell, cycles) and retargets online to goals on
@@ -117,7 +119,8 @@ def parameter_specs():
 class TrajectoryNode(ControlNode):
     def __init__(self, **node_options):
         """``node_options``: rclpy Node keyword arguments (``cli_args`` of this node in a
-        shared process, see :mod:`redelta_nodes.container`)."""
+        shared process, see :mod:`redelta_nodes.container`).
+        """
         super().__init__('trajectory', namespace=DEFAULT_NAMESPACE, **node_options)
         self.params = ParameterSet(self, parameter_specs(), self._on_change)
         prm = self.params
@@ -267,7 +270,8 @@ class TrajectoryNode(ControlNode):
     def _no_pose(self, p):
         """Whether the estimator's last forward kinematics (position ``p``) found angles of no
         platform pose (a malformed or hostile sample): dropped with the reason, so that it
-        neither trips the following-error hold nor becomes a hold position."""
+        neither trips the following-error hold nor becomes a hold position.
+        """
         reason = loop_residual_problem(self.estimator.residual, self.params['max_loop_residual'],
                                        bool(np.all(np.isfinite(p))))
         if reason is not None:
@@ -344,7 +348,8 @@ class TrajectoryNode(ControlNode):
         """Hold at the measured pose; ``fault``: the motion was interrupted (counted, warned;
         a goal or the resume service goes on), else the start waiting for a controller.
         ``plan_time``: where in the plan the platform was (default: now), which the resume
-        service goes on from."""
+        service goes on from.
+        """
         now = self.get_clock().now().nanoseconds
         if plan_time is None:
             plan_time = 0.0 if self.origin_ns is None else (now - self.origin_ns) / NS
@@ -366,7 +371,8 @@ class TrajectoryNode(ControlNode):
 
     def _update_hold(self, stale, q, qd):
         """Follow the measured platform until it is slow, then keep that position; a state
-        stream that comes back after a gap (a restarted plant) is followed anew."""
+        stream that comes back after a gap (a restarted plant) is followed anew.
+        """
         hold = self.hold
         if stale:
             hold['stale'] = True
@@ -456,7 +462,8 @@ class TrajectoryNode(ControlNode):
     def _on_timer(self):
         """Real time: the reference for now + lookahead periods (the distributor looks up
         the one for each state's time among those it holds); the first tick covers now to
-        that lead."""
+        that lead.
+        """
         if not self.started:
             return
         now = self.get_clock().now().nanoseconds
@@ -481,7 +488,8 @@ class TrajectoryNode(ControlNode):
 
     def _readers_ready(self):
         """Whether reference has its ``wait_for_subscribers`` readers; says once what the
-        start waits for while it does not."""
+        start waits for while it does not.
+        """
         readers = self.pub.get_subscription_count()
         wanted = self.params['wait_for_subscribers']
         if readers >= wanted:

@@ -1,3 +1,5 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
 """visualizer node: the whole linkage as RViz / Foxglove markers, and its passive joints.
 
 From ``joint_states`` (forward kinematics of the measured angles) it publishes, at ``rate``
@@ -171,7 +173,8 @@ class VisualizerNode(ControlNode):
 
     def markers(self, stamp, position, q, with_path=True):
         """The MarkerArray at platform ``position`` (3,) m and joint angles ``q`` (n,);
-        ``with_path``: with the reference path."""
+        ``with_path``: with the reference path.
+        """
         robot = self.robot
         link = linkage(robot, position, q)
         ratio = robot.torque_ratio(self.torque)

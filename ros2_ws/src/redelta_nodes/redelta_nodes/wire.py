@@ -1,3 +1,5 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
 """Fixed-layout CDR codecs of the per-step topics: a message is published and taken as bytes.
 
 At 1 kHz rclpy's conversion between Python message objects and their C form costs more than
@@ -64,7 +66,8 @@ def _markers(kinds, salt):
 @contextlib.contextmanager
 def _stderr_silenced():
     """File descriptor 2 to /dev/null: the typesupport prints a line for every sample it
-    cannot read, and probing the layout makes it read many on purpose."""
+    cannot read, and probing the layout makes it read many on purpose.
+    """
     sys.stderr.flush()
     saved = os.dup(2)
     devnull = os.open(os.devnull, os.O_WRONLY)
@@ -91,7 +94,8 @@ class FixedLayout:
     ``prototype()``: a new message with every constant field set; ``fill(msg, values)``:
     writes the flat ``values`` (one per entry of ``kinds``: 'i' int32, 'I' uint32, 'd'
     float64) into it.  Raises ValueError when the layout is not fixed (a value that changes
-    the length or another byte)."""
+    the length or another byte).
+    """
 
     def __init__(self, msg_type, prototype, fill, kinds):
         self.msg_type = msg_type
@@ -169,7 +173,8 @@ class FixedLayout:
 
     def decode(self, data):
         """The slot values (a tuple, fill order) of a sample with this exact layout, else
-        None (any other sample, valid CDR or not)."""
+        None (any other sample, valid CDR or not).
+        """
         if len(data) != self.size:
             return None
         parts = self._struct.unpack(data)
@@ -179,7 +184,8 @@ class FixedLayout:
 
     def deserialize(self, data):
         """The message object of any sample (the general route); raises what rclpy raises
-        for bytes that are no valid CDR of the type."""
+        for bytes that are no valid CDR of the type.
+        """
         return deserialize_message(data, self.msg_type)
 
 
@@ -196,7 +202,8 @@ def split_stamp(ns):
 def joint_state_layout(joint_names, fields=JOINT_FIELDS):
     """sensor_msgs/JointState with ``joint_names`` (in this order), an empty frame and one
     value per joint in each of ``fields`` (the others empty).  Values: sec, nanosec, then
-    len(joint_names) floats per field in ``fields`` order."""
+    len(joint_names) floats per field in ``fields`` order.
+    """
     names = list(joint_names)
     n = len(names)
     fields = tuple(fields)
@@ -212,7 +219,8 @@ def joint_state_layout(joint_names, fields=JOINT_FIELDS):
 
 def reference_layout(frame_id=BASE_FRAME):
     """The trajectory's reference (:func:`redelta_nodes.conversions.make_reference`).
-    Values: sec, nanosec, p (3), v (3), a (3)."""
+    Values: sec, nanosec, p (3), v (3), a (3).
+    """
     def fill(msg, values):
         msg.header.stamp.sec, msg.header.stamp.nanosec = values[0], values[1]
         point = msg.points[0]
@@ -244,7 +252,8 @@ def wrench_layout(frame_id=BASE_FRAME):
 
 def pose_layout(frame_id=BASE_FRAME):
     """geometry_msgs/PoseStamped with the identity orientation.  Values: sec, nanosec,
-    position (3)."""
+    position (3).
+    """
     def prototype():
         msg = PoseStamped()
         msg.header.frame_id = frame_id
@@ -261,7 +270,8 @@ def pose_layout(frame_id=BASE_FRAME):
 
 def _message(layout, data):
     """The message of a raw sample by the general route; MessageError for bytes that are no
-    valid CDR of the type."""
+    valid CDR of the type.
+    """
     try:
         return layout.deserialize(data)
     except Exception as exc:       # rclpy raises RMWError (or TypeError) for such bytes
@@ -276,7 +286,8 @@ class JointStateInput:
     only effort; default ``fields``) when a sample has it and finite values; else the general
     route (any joint order, other fields), whose MessageError names what is wrong.
     ``ignore_unknown``: names that are no robot joint are skipped, not refused.  ``sent_names``:
-    the joint order of the fixed layout (default ``joint_names``: the robot's)."""
+    the joint order of the fixed layout (default ``joint_names``: the robot's).
+    """
 
     def __init__(self, joint_names, fields, sent_fields=None, ignore_unknown=False,
                  sent_names=None):
@@ -308,7 +319,8 @@ class JointStateInput:
 def effort_array_layout(n):
     """std_msgs/Float64MultiArray with an empty layout and ``n`` values: what
     effort_controllers/JointGroupEffortController takes on its commands topic (one effort per
-    joint of its ``joints`` parameter, in that order).  Values: the ``n`` efforts."""
+    joint of its ``joints`` parameter, in that order).  Values: the ``n`` efforts.
+    """
     def fill(msg, values):
         msg.data = list(values)
 
@@ -318,7 +330,8 @@ def effort_array_layout(n):
 class EffortArrayInput:
     """Reads Float64MultiArray effort commands taken raw: (n,) N m in robot order, from
     ``order`` (controller position i holds robot joint order[i]).  The layout is ignored, as
-    the effort controller does; the data must hold exactly n finite values."""
+    the effort controller does; the data must hold exactly n finite values.
+    """
 
     def __init__(self, order):
         self.order = np.asarray(order)
@@ -340,7 +353,8 @@ class EffortArrayInput:
 
 class ReferenceInput:
     """Reads reference samples taken raw: (stamp ns, p, v, a (3,) each), by the layout of
-    :func:`reference_layout` or the general route (:func:`conversions.read_reference`)."""
+    :func:`reference_layout` or the general route (:func:`conversions.read_reference`).
+    """
 
     def __init__(self):
         self.layout = reference_layout()
@@ -356,7 +370,8 @@ class ReferenceInput:
 
 class WrenchInput:
     """Reads WrenchStamped samples taken raw: (stamp ns, force (3,) N), by the layout of
-    :func:`wrench_layout` or the general route (:func:`conversions.read_wrench`)."""
+    :func:`wrench_layout` or the general route (:func:`conversions.read_wrench`).
+    """
 
     def __init__(self):
         self.layout = wrench_layout()

@@ -1,6 +1,9 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
 """redelta_nodes as a package (colcon test): one node per module, each with ``main(args=None)``
 and (for those with parameters) ``parameter_specs()`` whose names are unique and whose
-defaults pass their own checks; setup.py declares a console script for each."""
+defaults pass their own checks; setup.py declares a console script for each.
+"""
 
 import importlib
 import inspect
