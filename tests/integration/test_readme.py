@@ -1,9 +1,11 @@
 """The README's tour run as written: its shell blocks (the environment, the four nodes by
-hand in lockstep, the commander's goal, stopping them) as one bash script, and its Python
-block on the core.  The study commands (minutes of computation) and the bag replay (its
-plant runs until stopped) are exercised by their own tests (test_study_cli.py,
-test_cycle_cli.py, test_bag_replay.py)."""
+hand in lockstep, the commander's goal, stopping them) as one bash script; the study block
+on two of the robots instead of all eleven (minutes of computation otherwise); the bag
+replay on the bag of a one-cycle demo; and its Python block on the core.  What the studies
+and the replay compute is checked by their own tests (test_study_cli.py, test_cycle_cli.py,
+test_bag_replay.py)."""
 
+import json
 import os
 import re
 import subprocess
@@ -41,3 +43,46 @@ def test_the_core_block_runs():
                             capture_output=True, text=True, timeout=120)
     assert result.returncode == 0, result.stderr[-3000:]
     assert '(6,) ok' in result.stdout
+
+
+def bash(script, cwd, timeout):
+    """Run ``script`` in bash with every job it starts stopped at the end; its result."""
+    script = 'trap \'kill $(jobs -p) 2>/dev/null\' EXIT\n' + script
+    return subprocess.run(['bash', '-c', script], cwd=cwd, capture_output=True, text=True,
+                          timeout=timeout)
+
+
+def test_the_study_block_runs(tmp_path):
+    setup, study = blocks('bash')[0], blocks('bash')[3]
+    assert 'redelta cycle' in study
+    # two robots for the glob; the time-optimal demo line is test_time_optimal_chain's
+    study = study.replace('config/robots/*.yaml', 'config/robots/3n.yaml config/robots/4n-3.yaml')
+    study = '\n'.join(line for line in study.splitlines() if not line.startswith('make demo'))
+    (tmp_path / 'config').symlink_to(REPO / 'config')
+    setup = setup.replace('source ', f'source {REPO}/')
+    result = bash(setup + study + '\n', tmp_path, 600)
+    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+    cycle = json.loads((tmp_path / 'output' / 'cycle' / 'cycle_stats.json').read_text())
+    assert {'3n', '4n-3'} <= set(cycle), cycle
+    for folder in ('capability', 'energy'):
+        assert any((tmp_path / 'output' / folder).iterdir()), folder
+    assert (tmp_path / 'robot.png').stat().st_size > 10000
+
+
+def test_the_replay_block_replays_a_demo_bag(tmp_path):
+    from redelta_bringup.chain import isolate_ros_environment
+    setup, replay = blocks('bash')[0], blocks('bash')[4]
+    assert '$B/replay' in replay and 'output/demo/bag' in replay
+    demo = subprocess.run(
+        [sys.executable, '-m', 'redelta_bringup.demo', '--cycles', '1', '--no-visualizer',
+         '--output', str(tmp_path / 'demo')], cwd=REPO, capture_output=True, text=True,
+        timeout=300, env=isolate_ros_environment(dict(os.environ)))
+    assert demo.returncode == 0, demo.stdout[-3000:] + demo.stderr[-3000:]
+    setup = setup.replace('ROS_DOMAIN_ID=42', f'ROS_DOMAIN_ID={os.environ["ROS_DOMAIN_ID"]}')
+    replay = replay.replace('output/demo/bag', str(tmp_path / 'demo' / 'bag'))
+    # the plant runs in the foreground until stopped: here in the background, and the script
+    # waits for the replay (job 1) to reach the end of the bag and exit
+    script = setup + replay.rstrip('\n') + ' &\nwait %1\necho "replay exited with $?"\n'
+    result = bash(script, REPO, 300)
+    assert 'replay exited with 0' in result.stdout, result.stdout[-3000:] + result.stderr[-3000:]
+    assert 'replay finished:' in result.stdout + result.stderr, result.stderr[-3000:]
