@@ -10,8 +10,9 @@ import yaml
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
+from redelta_core.bag_recovery import reindex, salvage_mcap
 from redelta_core.bags import (BagError, BagReader, BagWriter, bag_parts, make_qos,
-                               playback_schedule, reindex, released_until, salvage_mcap)
+                               playback_schedule, released_until)
 
 STORE = get_typestore(Stores.ROS2_JAZZY)
 String = STORE.types['std_msgs/msg/String']
