@@ -14,7 +14,7 @@ from conftest import REPO, ROBOTS
 
 from redelta_core import force_capability, isotropic_force, load_robot
 from redelta_core.cli import main
-from redelta_core.study import CYCLE_LIMITS, pick_and_place_cycle, pick_and_place_waypoints
+from redelta_core.energy_study import CYCLE_LIMITS, pick_and_place_cycle, pick_and_place_waypoints
 
 CONFIGS = [str(ROBOTS / '3n.yaml'), str(ROBOTS / '6n-3.yaml')]
 SPACING, MARGIN = 0.12, 0.05

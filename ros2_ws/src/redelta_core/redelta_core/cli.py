@@ -24,8 +24,9 @@ import numpy as np
 from .cycle_path import PICK_AND_PLACE
 from .cycle_study import DEFAULT_JERK_MAX, run_cycle_study
 from .drawing import DEFAULT_POSE
+from .energy_study import CYCLE_LIMITS, run_energy_study
 from .errors import RobotConfigError, UnreachableError
-from .study import CYCLE_LIMITS, run_capability_study, run_energy_study
+from .study import run_capability_study
 from .time_optimal import DEFAULT_GRID_SPACING
 
 

@@ -19,7 +19,8 @@ import numpy as np
 
 from .cycle_path import PICK_AND_PLACE, pick_and_place_moves
 from .jerk_limited import jerk_limited_move
-from .study import Cycle, Progress, _pyplot, cycle_energy, load_robots
+from .energy_study import Cycle, cycle_energy
+from .study import Progress, load_robots, pyplot
 from .time_optimal import DEFAULT_GRID_SPACING, time_optimal_move
 
 #: Default path jerk limit of the jerk-limited variant, m/s^3.
@@ -197,7 +198,7 @@ def cycle_table(robots, stats, moves, torque_margin, jerk_max):
 
 
 def _plot_cycle(path, robot, result):
-    plt = _pyplot()
+    plt = pyplot()
     fig, axes = plt.subplots(2, 1, figsize=(9, 6), sharex=True, constrained_layout=True)
     axes[0].plot(result.t, np.linalg.norm(result.velocity, axis=1),
                  label=f'torque-limited {result.cycle_time_s:.3f} s')
@@ -224,7 +225,7 @@ def plot_picks(path, robots, stats, payloads):
     """The bar chart of picks/min per robot (torque-limited optimum) at each payload, from
     the entries of cycle_stats.json.
     """
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(11, 4), constrained_layout=True)
     x = np.arange(len(robots))
     width = 0.8 / len(payloads)

@@ -79,8 +79,8 @@ def draw_robot(robot, position=DEFAULT_POSE, capability=False, path=None, scale=
     """A 3-D picture of ``robot`` at ``position`` (:func:`draw_linkage`).  Saves to ``path``
     when given; returns the figure.
     """
-    from .study import _pyplot
-    plt = _pyplot()
+    from .study import pyplot
+    plt = pyplot()
     fig = plt.figure(figsize=(7, 7))
     draw_linkage(fig.add_subplot(projection='3d'), robot, position, capability, scale)
     if path is not None:
@@ -94,8 +94,8 @@ def draw_gallery(robots, position=DEFAULT_POSE, capability=False, path=None, col
     of all at one scale: the largest 0.45 m), in rows of ``columns``.  Saves to ``path`` when
     given; returns the figure.
     """
-    from .study import _pyplot
-    plt = _pyplot()
+    from .study import pyplot
+    plt = pyplot()
     robots = list(robots)
     scale = None
     if capability:
