@@ -46,7 +46,6 @@ always finite and inside [torque_min, torque_max] (disabled actuators exactly 0)
 
 import enum
 import math
-import sys
 import time
 from dataclasses import dataclass
 
@@ -56,14 +55,12 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .errors import UnreachableError
-from .qp_solvers import INFEASIBLE, SOLVERS, make_solver, power_of_two_scaled
+from .closed_form import weighted_min_norm
+from .qp_solvers import INFEASIBLE, SOLVERS, make_solver
 
 if TYPE_CHECKING:
     from .robot import Robot
 
-# Scale-free rank test of the 3x3 SPD matrix M = J^T D J: det(M) / (M_00 M_11 M_22) lies in
-# (0, 1] (Hadamard's inequality) and tends to 0 as the active arms stop spanning 3-D.
-_RANK_TOLERANCE = 1e-12
 # Equality residual under which J^T tau = W counts as realised: 1e-6 N plus 1e-10 |W|_inf
 # (for |W| up to 10^4 N that is within 2e-6 N; beyond, double precision itself limits it).
 _RESIDUAL_TOLERANCE = 1e-6
@@ -76,22 +73,6 @@ _FAR = 1e6
 
 def _tolerance(wrench):
     return _RESIDUAL_TOLERANCE + _RESIDUAL_RELATIVE * float(np.max(np.abs(wrench)))
-
-
-def _adjugate(gram):
-    """(det, (co_a, co_b, co_c, co_e, co_f, co_i)) of a symmetric 3x3 matrix given as nested
-    lists (cofactors of the upper triangle a b c / e f / i), or None where the scale-free rank
-    test det / (a e i) > _RANK_TOLERANCE fails, and where it cannot be decided: non-finite
-    entries, or a threshold _RANK_TOLERANCE a e i that underflows below the smallest normal
-    float (a rounding-level det would then pass it).
-    """
-    (a, b, c), (_, e, f), (_, _, i) = gram
-    co_a, co_b, co_c = e * i - f * f, c * f - b * i, b * f - c * e
-    det = a * co_a + b * co_b + c * co_c
-    threshold = _RANK_TOLERANCE * a * e * i
-    if not det > threshold >= sys.float_info.min:
-        return None
-    return det, (co_a, co_b, co_c, a * i - c * c, b * c - a * f, a * e - b * b)
 
 
 def _real_array(value):
@@ -354,41 +335,6 @@ class TorqueDistributor:
         clash = np.flatnonzero(conflict & self._active)
         return lb, ub, (clash if clash.size else None)
 
-    def _closed_form(self, J, wrench, d):
-        """Weighted minimum-norm tau = D J (J^T D J)^-1 W, or None if the working arms (d > 0)
-        do not span 3-D.
-
-        The symmetric 3x3 system is solved by its adjugate in Python floats: cheaper than a
-        LAPACK call for one 3x3 and exact to rounding.  Its scale-free rank test also fails
-        where the working arms do span 3-D but J^T D J is out of the adjugate's reach: a J of
-        unusual magnitude (the products overflow or underflow) or weights spread over many
-        decades (one heavy arm dominates every diagonal entry).  Then, if the working rows of
-        J pass the same test unweighted, tau = D^1/2 y with y the minimum-norm solution of
-        (D^1/2 J)^T y = W by LAPACK least squares (SVD), with J and W scaled by the power of
-        two that brings max |J_ij| into [0.5, 1): tau is unchanged by a common scale of J and
-        W, and a power of two adds no rounding.  NaN torques where the solution overflows (a
-        W far beyond anything J can balance).
-        """
-        jd = J * d[:, None]
-        adjugate = _adjugate((J.T @ jd).tolist())
-        if adjugate is not None:
-            det, (co_a, co_b, co_c, co_e, co_f, co_i) = adjugate
-            w0, w1, w2 = wrench.tolist()
-            x = ((co_a * w0 + co_b * w1 + co_c * w2) / det,
-                 (co_b * w0 + co_e * w1 + co_f * w2) / det,
-                 (co_c * w0 + co_f * w1 + co_i * w2) / det)
-            if not (math.isfinite(x[0]) and math.isfinite(x[1]) and math.isfinite(x[2])):
-                return np.full(self.n, np.nan)      # overflow: W far beyond what J balances
-            return jd @ x
-        J, wrench = power_of_two_scaled(J, wrench)
-        working = J[d > 0.0]
-        if working.shape[0] < 3 or _adjugate((working.T @ working).tolist()) is None:
-            return None
-        if not np.all(np.isfinite(wrench)):
-            return np.full(self.n, np.nan)
-        root = np.sqrt(d)
-        return root * np.linalg.lstsq((J * root[:, None]).T, wrench, rcond=None)[0]
-
     def _rank_message(self):
         if self._n_active < 3:
             return (f'only {self._n_active} working actuators (disabled {list(self.disabled)}): '
@@ -406,7 +352,7 @@ class TorqueDistributor:
         r0, r1, r2 = r.tolist()
         if max(abs(r0), abs(r1), abs(r2)) <= tol:     # plain floats: cheaper than np.max
             return tau, True
-        delta = self._closed_form(J, r, d)
+        delta = weighted_min_norm(J, r, d)
         if delta is not None:
             refined = tau + delta
             if np.max(np.abs(wrench - J.T @ refined)) < np.max(np.abs(r)):
@@ -418,7 +364,7 @@ class TorqueDistributor:
         spans True; where they do not span 3-D, the least-squares minimum-norm solution and
         False.
         """
-        tau = self._closed_form(J, wrench, self._d_pinv)
+        tau = weighted_min_norm(J, wrench, self._d_pinv)
         if tau is not None:
             return tau, True
         return np.linalg.pinv((J * self._d_pinv[:, None]).T, rcond=1e-10) @ wrench, False
@@ -465,7 +411,7 @@ class TorqueDistributor:
 
     def _solve_qp(self, J, wrench):
         lb, ub, clash = self._bounds()
-        tau = self._closed_form(J, wrench, self._d_qp)
+        tau = weighted_min_norm(J, wrench, self._d_qp)
         rank_ok = tau is not None
         if rank_ok and clash is None and self.fast_path:
             tau, accurate = self._accurate(J, wrench, tau, self._d_qp)
@@ -511,7 +457,7 @@ class TorqueDistributor:
         """
         free = (tau > lb + 1e-9) & (tau < ub - 1e-9)
         r = wrench - J.T @ tau
-        delta = self._closed_form(J, r, np.where(free, self._d_qp, 0.0))
+        delta = weighted_min_norm(J, r, np.where(free, self._d_qp, 0.0))
         if delta is None:
             return tau
         candidate = tau + delta
