@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .hostile_peer import is_hostile
+from .hostile_inputs import is_hostile
 # the chain's processes; re-exported: callers import them from here
 from .processes import (DEFAULT_LAYOUT, LAYOUTS, NODES, NS, NodeProcess, NodeSpec,  # noqa: F401
                         chain_specs, container_command, fifo_permitted, find_config_dir,
@@ -211,7 +211,7 @@ class ChainRun:
         ``series`` ({kind: [(stamp ns, values)]}, every sample in arrival order: real-time
         stamps are wall-clock times, no step index).  Samples that are no valid CDR (a hostile
         peer may publish any bytes) are counted in ``undecodable`` and skipped, as are the
-        messages the hostile peer marks (hostile_peer.is_hostile) and malformed ones.
+        messages the hostile peer marks (hostile_inputs.is_hostile) and malformed ones.
         """
         from rclpy.serialization import deserialize_message
         self.undecodable = 0
