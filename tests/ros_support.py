@@ -77,3 +77,22 @@ def latest_series(run, kind):
     latest = dict(run.series[kind])
     stamps = sorted(latest)
     return np.array(stamps) * 1e-9, np.array([latest[s] for s in stamps])
+
+
+def resume_a_fault_hold(run, monitor, now, period=1.0):
+    """Resume a real-time ChainRun's trajectory that holds on its own (a loaded machine can
+    answer late enough for its supervision to stop the motion) through its resume service,
+    at most once every ``period`` s (steady time ``now``); the start's wait for a controller
+    is left alone.  Whether it holds."""
+    status = run.diagnostics.get(f'{run.namespace}/trajectory', {}).get('values', {})
+    holding = status.get('holding') == 'True'
+    if holding and 'controller' not in status.get('hold_reason', '') \
+            and now - getattr(run, 'resumed_at', 0.0) > period:
+        from std_srvs.srv import Trigger
+        if not hasattr(run, 'resume_client'):
+            run.resume_client = monitor.create_client(Trigger, f'/{run.namespace}/resume')
+            run.resume_calls = []
+        if run.resume_client.service_is_ready():
+            run.resume_calls.append(run.resume_client.call_async(Trigger.Request()))
+            run.resumed_at = now
+    return holding

@@ -19,7 +19,8 @@ import numpy as np
 import pytest
 import yaml
 from conftest import CONFIG
-from ros_support import REAL_TIME_OVERRIDES, REAL_TIME_RATE, latest_series
+from ros_support import (REAL_TIME_OVERRIDES, REAL_TIME_RATE, latest_series,
+                         resume_a_fault_hold)
 
 from redelta_core import load_robot
 
@@ -92,17 +93,9 @@ def moving(run, now, times, speed=0.2):
     trajectory entered on its own before (a loaded machine can answer late enough) is
     resumed, at most once a second."""
     t, p = latest_poses(run, 3)
+    holding = resume_a_fault_hold(run, run.monitor, now)
     status = run.diagnostics.get('delta/trajectory', {}).get('values', {})
-    if status.get('holding') == 'True' and 'controller' not in status.get('hold_reason', '') \
-            and now - getattr(run, 'resumed_at', 0.0) > 1.0:
-        from std_srvs.srv import Trigger
-        if not hasattr(run, 'resume_client'):
-            run.resume_client = run.monitor.create_client(Trigger, '/delta/resume')
-            run.resume_calls = []
-        if run.resume_client.service_is_ready():
-            run.resume_calls.append(run.resume_client.call_async(Trigger.Request()))
-            run.resumed_at = now
-    return t is not None and status.get('holding') == 'False' and \
+    return t is not None and not holding and status.get('holding') == 'False' and \
         np.linalg.norm(p[-1] - p[0]) / max(t[-1] - t[0], 1e-9) > speed
 
 

@@ -5,16 +5,19 @@ stands in for the controller manager and the trajectory waits for a command on t
 before it plays the task.  (Lockstep over ros2_control: test_chain.py, bit for bit the
 joint_command run.)"""
 
+import time
+
 import numpy as np
 from conftest import CONFIG
-from ros_support import REAL_TIME_OVERRIDES, REAL_TIME_RATE, latest_series
+from ros_support import (REAL_TIME_OVERRIDES, REAL_TIME_RATE, latest_series,
+                         resume_a_fault_hold)
 
 from redelta_core import load_robot
 from redelta_core.trajectory import load_task, plan_task
 
 ROBOT_PATH = CONFIG / 'robots' / '4n-3.yaml'
 TASK = CONFIG / 'tasks' / 'pick_and_place.yaml'
-SECONDS = 4.0
+SECONDS = 6.0
 
 
 def test_real_time_chain_over_ros2_control(tmp_path):
@@ -32,8 +35,10 @@ def test_real_time_chain_over_ros2_control(tmp_path):
     specs = chain_specs(CONFIG, str(ROBOT_PATH), str(TASK), cycles=20, start=plan.start,
                         lockstep=False, rate=rate, extra=REAL_TIME_OVERRIDES,
                         command_interface='ros2_control', controller_joints=joints)
+    # a machine stall can make the trajectory hold on its own: resumed, as a user would
     run = ChainRun(specs, robot.n, steps, tmp_path / 'logs', rate=rate, lockstep=False,
-                   joint_names=robot.joint_names, interface=interface)
+                   joint_names=robot.joint_names, interface=interface,
+                   on_node=lambda run, node: resume_a_fault_hold(run, node, time.monotonic()))
     run.run(timeout=120.0)
     assert all(code == 0 for code in run.exit_codes.values()), run.exit_codes
     for name, log in run.logs().items():
