@@ -67,6 +67,30 @@ def test_stamp_buffer_floor_capacity_and_neighbours():
     assert buf.pop(30) == 30.0 and buf.pop(30) is None and len(buf) == 0
 
 
+def test_stamp_buffer_interpolates_between_its_samples():
+    """interpolated: the straight line through the two bracketing samples (exact for a
+    linear signal), the nearest sample up to ``timeout`` beyond them, None farther."""
+    import numpy as np
+    from redelta_nodes.stamp_buffer import StampBuffer
+    buf = StampBuffer(capacity=8)
+
+    def signal(t):
+        return np.array([2.0 * t - 5.0, -0.5 * t]), np.array([3.0 + t])
+    for stamp in (100, 200, 400):
+        buf.put(stamp, signal(stamp))
+    for stamp in (100, 150, 200, 250, 333, 400):
+        for got, want in zip(buf.interpolated(stamp, 0), signal(stamp)):
+            np.testing.assert_allclose(got, want, rtol=1e-15, atol=1e-12)
+    for stamp, nearest in ((90, 100), (410, 400)):       # beyond the samples: the nearest
+        got = buf.interpolated(stamp, 10)
+        assert all(np.array_equal(g, w) for g, w in zip(got, signal(nearest)))
+    assert buf.interpolated(89, 10) is None and buf.interpolated(411, 10) is None
+    single = StampBuffer(capacity=2)
+    single.put(7, np.array([1.0]))
+    assert single.interpolated(7, 0)[0] == 1.0 and single.interpolated(8, 0) is None
+    assert StampBuffer(capacity=2).interpolated(0, 10**9) is None
+
+
 def test_stamp_buffer_stays_fast_for_a_flood_of_stamps():
     """A flood of stamps from the past and the far future leaves the buffer bounded and the
     stamps needed next in it (the real-time check of the cost is the benchmark's)."""

@@ -74,24 +74,6 @@ RESEND_ANSWER_S = 0.005  # lockstep: a re-sent state is answered at most this of
 EVENTS_KEPT = 20
 
 
-def _at(buffer, stamp, timeout):
-    """The value of ``buffer`` (a StampBuffer of arrays or tuples of arrays) at ``stamp``:
-    linear in time between the two samples that bracket it, the nearest one when it is
-    within ``timeout`` (ns) beyond them, else None.
-    """
-    below, above = buffer.around(stamp)
-    if below is not None and above is not None and above[0] > below[0]:
-        w = (stamp - below[0]) / (above[0] - below[0])
-        a, b = below[1], above[1]
-        if isinstance(a, tuple):
-            return tuple(x + w * (y - x) for x, y in zip(a, b))
-        return a + w * (b - a)
-    nearest = below if below is not None else above
-    if nearest is None or abs(stamp - nearest[0]) > timeout:
-        return None
-    return nearest[1]
-
-
 def parameter_specs():
     return [
         Spec('robot', '', "the controller's robot YAML (path or topology name)",
@@ -306,8 +288,8 @@ class DistributorNode(ControlNode):
         timeout = int(self.params['reference_timeout'] * NS)
         lead = self.params['command_lead']
         when = ns + int(lead * NS)
-        reference = _at(self.references, when, timeout)
-        feedforward = _at(self.wrenches, when, timeout)
+        reference = self.references.interpolated(when, timeout)
+        feedforward = self.wrenches.interpolated(when, timeout)
         if reference is None or feedforward is None:
             self.log('no reference', f'no reference and feedforward within '
                      f'{self.params["reference_timeout"]} s of the state at {ns} ns: not '

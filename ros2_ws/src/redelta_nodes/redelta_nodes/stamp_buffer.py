@@ -65,6 +65,23 @@ class StampBuffer:
             if i < len(self._stamps) else None
         return below, above
 
+    def interpolated(self, stamp, timeout):
+        """The value at ``stamp`` (values: arrays, or tuples of arrays): linear in time
+        between the two held samples that bracket it, the nearest one when it is at most
+        ``timeout`` (ns) beyond them, else None.
+        """
+        below, above = self.around(stamp)
+        if below is not None and above is not None and above[0] > below[0]:
+            w = (stamp - below[0]) / (above[0] - below[0])
+            a, b = below[1], above[1]
+            if isinstance(a, tuple):
+                return tuple(x + w * (y - x) for x, y in zip(a, b))
+            return a + w * (b - a)
+        nearest = below if below is not None else above
+        if nearest is None or abs(stamp - nearest[0]) > timeout:
+            return None
+        return nearest[1]
+
     def pop(self, stamp):
         """The value of ``stamp`` (removed), or None."""
         if stamp not in self._values:
