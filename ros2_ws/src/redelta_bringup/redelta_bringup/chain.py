@@ -371,16 +371,22 @@ class ChainRun:
                 # One more round of the periodic diagnostics (every 0.5 s) after the end, and
                 # on until the recorded streams have been quiet for SETTLE_QUIET s: a monitor
                 # held up by a loaded machine is still working through a backlog of samples
-                # when the last pose arrives (at most SETTLE_MAX s).
+                # when the last pose arrives.  And on until a status of every chain node came:
+                # on a loaded machine the discovery of a node's /diagnostics writer can take
+                # seconds, longer than a short run (at most SETTLE_MAX s in all).
                 start = last_sample = time.monotonic()
                 received = self._received()
+                reporting = {f'{self.namespace}/{spec.executable}' for spec in self.specs
+                             if spec.executable in NODES}
                 while True:
                     executor.spin_once(timeout_sec=0.05)
                     now = time.monotonic()
                     if self._received() != received:
                         received, last_sample = self._received(), now
-                    if now - start >= SETTLE_MAX or (now - start >= SETTLE_DIAGNOSTICS
-                                                     and now - last_sample >= SETTLE_QUIET):
+                    settled = (now - start >= SETTLE_DIAGNOSTICS
+                               and now - last_sample >= SETTLE_QUIET
+                               and reporting <= set(self.diagnostics))
+                    if settled or now - start >= SETTLE_MAX:
                         break
         finally:
             self.exit_codes = self.stop()
