@@ -43,7 +43,10 @@ def test_goals_tasks_parameters_and_status(chain):
         assert delta.result() == TaskResult.REACHED, delta.result()
         p = delta.result().position
         np.testing.assert_allclose(p, goal, atol=1e-3)
-        np.testing.assert_allclose(truth.platform_pose(), p, atol=1e-3)   # FK vs truth
+        # FK vs truth once the platform rests: 'reached' is within the tolerance, still
+        # moving, and the two commanders' samples can be tens of ms apart on a loaded machine
+        settled = delta.wait_until_arrived(goal, tolerance=3e-4, timeout=10.0)
+        np.testing.assert_allclose(truth.platform_pose(), settled, atol=1e-3)
         # the joint state (taken a few ms apart from the pose, while the platform settles)
         state = truth.joint_states()
         assert state['name'] == list(delta.robot.joint_names)
