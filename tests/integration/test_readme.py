@@ -22,14 +22,23 @@ def blocks(language):
     return re.findall(rf'```{language}\n(.*?)```', tour, re.S)
 
 
+def bash(script, cwd, timeout):
+    """Run ``script`` in bash with every job it starts stopped at the end; its result."""
+    script = 'trap \'kill $(jobs -p) 2>/dev/null\' EXIT\n' + script
+    return subprocess.run(['bash', '-c', script], cwd=cwd, capture_output=True, text=True,
+                          timeout=timeout)
+
+
+def setup_block():
+    """The tour's environment block, in the test's own DDS domain instead of the README's 42."""
+    setup = blocks('bash')[0]
+    return setup.replace('ROS_DOMAIN_ID=42', f'ROS_DOMAIN_ID={os.environ["ROS_DOMAIN_ID"]}')
+
+
 def test_the_tour_runs_the_nodes_by_hand_and_sends_a_goal():
-    setup, nodes, goal = blocks('bash')[:3]
+    nodes, goal = blocks('bash')[1:3]
     assert '$B/plant' in nodes and 'DeltaCommander' in goal and 'kill %1' in goal
-    # the test's own domain instead of the README's 42; every job stopped whatever happens
-    setup = setup.replace('ROS_DOMAIN_ID=42', f'ROS_DOMAIN_ID={os.environ["ROS_DOMAIN_ID"]}')
-    script = 'trap \'kill $(jobs -p) 2>/dev/null\' EXIT\n' + setup + nodes + goal + 'wait\n'
-    result = subprocess.run(['bash', '-c', script], cwd=REPO, capture_output=True, text=True,
-                            timeout=240)
+    result = bash(setup_block() + nodes + goal + 'wait\n', REPO, 240)
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
     assert 'TaskResult(reached at' in result.stdout, result.stdout[-3000:]
 
@@ -45,21 +54,14 @@ def test_the_core_block_runs():
     assert '(6,) ok' in result.stdout
 
 
-def bash(script, cwd, timeout):
-    """Run ``script`` in bash with every job it starts stopped at the end; its result."""
-    script = 'trap \'kill $(jobs -p) 2>/dev/null\' EXIT\n' + script
-    return subprocess.run(['bash', '-c', script], cwd=cwd, capture_output=True, text=True,
-                          timeout=timeout)
-
-
 def test_the_study_block_runs(tmp_path):
-    setup, study = blocks('bash')[0], blocks('bash')[3]
+    study = blocks('bash')[3]
     assert 'redelta cycle' in study
     # two robots for the glob; the time-optimal demo line is test_time_optimal_chain's
     study = study.replace('config/robots/*.yaml', 'config/robots/3n.yaml config/robots/4n-3.yaml')
     study = '\n'.join(line for line in study.splitlines() if not line.startswith('make demo'))
     (tmp_path / 'config').symlink_to(REPO / 'config')
-    setup = setup.replace('source ', f'source {REPO}/')
+    setup = setup_block().replace('source ', f'source {REPO}/')
     result = bash(setup + study + '\n', tmp_path, 600)
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
     cycle = json.loads((tmp_path / 'output' / 'cycle' / 'cycle_stats.json').read_text())
@@ -71,18 +73,17 @@ def test_the_study_block_runs(tmp_path):
 
 def test_the_replay_block_replays_a_demo_bag(tmp_path):
     from redelta_bringup.chain import isolate_ros_environment
-    setup, replay = blocks('bash')[0], blocks('bash')[4]
+    replay = blocks('bash')[4]
     assert '$B/replay' in replay and 'output/demo/bag' in replay
     demo = subprocess.run(
         [sys.executable, '-m', 'redelta_bringup.demo', '--cycles', '1', '--no-visualizer',
          '--output', str(tmp_path / 'demo')], cwd=REPO, capture_output=True, text=True,
         timeout=300, env=isolate_ros_environment(dict(os.environ)))
     assert demo.returncode == 0, demo.stdout[-3000:] + demo.stderr[-3000:]
-    setup = setup.replace('ROS_DOMAIN_ID=42', f'ROS_DOMAIN_ID={os.environ["ROS_DOMAIN_ID"]}')
     replay = replay.replace('output/demo/bag', str(tmp_path / 'demo' / 'bag'))
     # the plant runs in the foreground until stopped: here in the background, and the script
     # waits for the replay (job 1) to reach the end of the bag and exit
-    script = setup + replay.rstrip('\n') + ' &\nwait %1\necho "replay exited with $?"\n'
+    script = setup_block() + replay.rstrip('\n') + ' &\nwait %1\necho "replay exited with $?"\n'
     result = bash(script, REPO, 300)
     assert 'replay exited with 0' in result.stdout, result.stdout[-3000:] + result.stderr[-3000:]
     assert 'replay finished:' in result.stdout + result.stderr, result.stderr[-3000:]

@@ -93,9 +93,9 @@ def moving(run, now, times, speed=0.2):
     trajectory entered on its own before (a loaded machine can answer late enough) is
     resumed, at most once a second."""
     t, p = latest_poses(run, 3)
-    holding = resume_a_fault_hold(run, run.monitor, now)
+    resume_a_fault_hold(run, run.monitor, now)
     status = run.diagnostics.get('delta/trajectory', {}).get('values', {})
-    return t is not None and not holding and status.get('holding') == 'False' and \
+    return t is not None and status.get('holding') == 'False' and \
         np.linalg.norm(p[-1] - p[0]) / max(t[-1] - t[0], 1e-9) > speed
 
 
