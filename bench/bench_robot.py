@@ -4,7 +4,9 @@ Figures: points per second for inverse kinematics, Jacobian, task wrench and for
 dynamics on a batch of workspace points, the same on single-point calls (what a control loop
 does), and their ratio; median over repeats.  For every single-point method (and the plant's
 RK4 step) also the old vectorised route (the batch path called with a (1, 3) array) against
-the scalar single-point path, in the same run, and old / new.
+the scalar single-point path (compiled kernels, redelta_core.point_kernels), in the same
+run, and old / new; and what the nodes call per step: the plant's measurement and step, the
+distributor's state estimate.
 """
 
 import statistics
@@ -14,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from redelta_core import load_robot
+from redelta_core.control import StateEstimator
 from redelta_core.simulation import PlantSimulator
 
 ROBOTS = Path(__file__).resolve().parents[1] / 'config' / 'robots'
@@ -93,6 +96,19 @@ def _old_vs_new(robot, points, velocities, accelerations, tau):
     new = step_us(PlantSimulator.step)
     figures['plant_step'] = {'old_vectorised_us': old, 'new_scalar_us': new,
                              'old_over_new_ratio': old / new}
+
+    def measure_and_step(sim, t):
+        sim.measure()
+        return sim.step(t)
+    # what the plant node does per step: the sensors of the state, then the step
+    figures['plant_measure_and_step'] = {'new_scalar_us': step_us(measure_and_step)}
+    # what the distributor does per state: FK warm-started, v, J and M(p)
+    estimator = StateEstimator(robot)
+    states = [(robot.inverse_kinematics(p), robot.joint_velocities(p, v))
+              for p, v in zip(points, velocities)]
+    estimator.estimate(*states[0])
+    figures['state_estimate'] = {
+        'new_scalar_us': _per_call_us(lambda q, qd: estimator.estimate(q, qd), states)}
     return figures
 
 

@@ -1,5 +1,5 @@
-"""The single-point fast path of Robot (Python floats, one loop over the arms) against the
-batch path.
+"""The single-point fast path of Robot (the compiled kernels of redelta_core.point_kernels)
+against the batch path.
 
 The independent route is the (k, 3) batch call, itself checked against finite differences,
 energies and the loop closure (test_robot_kinematics.py, test_robot_dynamics.py): every
@@ -17,7 +17,7 @@ from redelta_core import UnreachableError, load_robot
 from redelta_core.control import StateEstimator, TaskSpaceController, estimate_state
 from redelta_core.linalg3 import solve3, solve_spd3
 from redelta_core.robot import PointDynamics
-from redelta_core.simulation import Friction, PlantSimulator
+from redelta_core.simulation import Friction, PlantSimulator, applied_torque
 
 RTOL = 1e-12
 # Absolute slack per row, relative to the row's largest entry: components that cancel to
@@ -241,10 +241,10 @@ def test_plant_step_follows_the_batch_rk4(name, rod_model):
 
 
 @pytest.mark.parametrize('name', ['3n', '4n-3', '6n-1'])
-def test_plant_reuses_the_measured_state_only_when_unchanged(name):
-    """measure() then step() (the plant node's loop) reuses the measured terms for the first
-    RK4 stage: same trajectory as the batch RK4.  A state changed after measure() (the node
-    zeroes the velocity when the simulation leaves the workspace) must not reuse them."""
+def test_plant_steps_from_the_state_it_holds(name):
+    """measure() then step() (the plant node's loop) follows the batch RK4, and so does a
+    step from a state changed in place after measure() (the node zeroes the velocity when
+    the simulation leaves the workspace)."""
     robot = load_robot(ROBOT_FILES[ROBOT_IDS.index(name)])
     p0, v0 = np.array([0.03, -0.02, -0.775]), np.array([0.4, -0.3, 0.2])
     tau = np.linspace(-3.0, 5.0, robot.n)
@@ -329,3 +329,36 @@ def test_estimated_state_carries_the_mass_matrix_and_predicts_ahead(robot):
                                rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(ahead.mass, robot.mass_matrix(ahead.position[None, :])[0],
                                rtol=1e-12, atol=1e-12)
+
+
+def test_applied_torque_matches_the_numpy_formula(robot):
+    """The compiled torque limits against the formula in numpy: non-finite -> 0, clipped to
+    [torque_min, torque_max], failed -> 0; limited where clipped or non-finite."""
+    rng = np.random.default_rng(5)
+    for _ in range(50):
+        tau = 2.0 * rng.normal(size=robot.n) * np.maximum(robot.torque_max, -robot.torque_min)
+        tau[rng.random(robot.n) < 0.2] = rng.choice([np.nan, np.inf, -np.inf])
+        failed = rng.random(robot.n) < 0.25
+        finite = np.isfinite(tau)
+        clean = np.where(finite, tau, 0.0)
+        expected = np.where(failed, 0.0, np.clip(clean, robot.torque_min, robot.torque_max))
+        applied, limited = applied_torque(robot, tau, failed)
+        np.testing.assert_array_equal(applied, expected)
+        np.testing.assert_array_equal(
+            limited, (np.clip(clean, robot.torque_min, robot.torque_max) != clean) | ~finite)
+    # a scalar command broadcasts to every actuator, as before
+    applied, _ = applied_torque(robot, 0.5, np.zeros(robot.n, dtype=bool))
+    np.testing.assert_array_equal(applied, np.clip(0.5, robot.torque_min, robot.torque_max))
+
+
+def test_a_singular_state_raises_instead_of_integrating(robot):
+    """Where M(p) is not positive definite (here: a platform mass of -1000 kg makes it
+    indefinite) the step raises LinAlgError and leaves the state as it was."""
+    from dataclasses import replace
+    broken = replace(robot, platform_mass=-1000.0)
+    p0 = np.array([0.0, 0.0, -0.8])
+    sim = PlantSimulator(broken, 1e-3, p0)
+    with pytest.raises(np.linalg.LinAlgError, match='not positive definite'):
+        sim.step(np.zeros(robot.n))
+    np.testing.assert_array_equal(sim.position, p0)
+    assert sim.steps == 0

@@ -15,11 +15,10 @@ With an exact model and W_ff = M a_ref + h, the error obeys e'' + Kd e' + Kp e =
 """
 
 from dataclasses import dataclass
-from math import cos, sin, sqrt
 
 import numpy as np
 
-from .linalg3 import normal_equations3, solve3, solve_spd3
+from . import point_kernels
 
 
 @dataclass
@@ -69,12 +68,13 @@ class StateEstimator:
         self.attachment = np.stack([robot.platform_radius * np.cos(robot.angles),
                                     robot.platform_radius * np.sin(robot.angles),
                                     np.zeros(robot.n)], axis=1)
-        # Per-arm constants as floats for the Gauss-Newton loop (numpy calls on (n, 3) arrays
-        # cost more than the arithmetic): cos a_i, sin a_i, r_b, l1, attachment d_i (x, y), l2.
-        self._arms = tuple(zip(np.cos(robot.angles).tolist(), np.sin(robot.angles).tolist(),
-                               robot.base_radius.tolist(), robot.upper_arm_length.tolist(),
-                               self.attachment[:, 0].tolist(), self.attachment[:, 1].tolist(),
-                               robot.forearm_length.tolist()))
+        # per-arm constants of the compiled Gauss-Newton loop, (n, 7) rows: cos a_i, sin a_i,
+        # r_b, l1, attachment d_i (x, y), l2
+        self._arms = np.ascontiguousarray(np.stack(
+            [np.cos(robot.angles), np.sin(robot.angles), robot.base_radius,
+             robot.upper_arm_length, self.attachment[:, 0], self.attachment[:, 1],
+             robot.forearm_length], axis=1))
+        self._found = np.empty(4)
         self.position = None
         self.residual = None     # RMS loop-closure residual of the last estimate, m
 
@@ -84,45 +84,15 @@ class StateEstimator:
         """
         angles = np.asarray(q, dtype=float)
         # Other shapes go to the full FK, which raises for them as before.
-        if self.position is not None and angles.shape == (self.robot.n,):
-            found = self._gauss_newton(angles.tolist())
-            if found is not None:
-                self.position, self.residual = found
-                return self.position
+        if (self.position is not None and angles.shape == (self.robot.n,)
+                and point_kernels.gauss_newton_fk(angles, self._arms, self.position,
+                                                  self.tolerance, self.max_iterations,
+                                                  self._found)):
+            self.position, self.residual = self._found[:3].copy(), float(self._found[3])
+            return self.position
         fk = self.robot.forward_kinematics(q, full_output=True)
         self.position, self.residual = fk.position, float(fk.rms_residual)
         return self.position
-
-    def _gauss_newton(self, q):
-        """Warm-started Gauss-Newton in floats: minimise sum_i (|p - c_i| - l2_i)^2 with the
-        sphere centres c_i = B_i(q_i) - d_i (m), steps dp = (U^T U)^-1 U^T r, U rows the unit
-        vectors (p - c_i) / |p - c_i| and r_i = |p - c_i| - l2_i.  Returns p (3,) once |dp| <
-        ``tolerance`` with the RMS residual of the last iteration, as (p, rms), or None (not
-        converged, or a degenerate step) for the full FK.
-        """
-        centres = []
-        for (cos_a, sin_a, base_radius, l1, offset_x, offset_y, l2), angle in zip(self._arms, q):
-            reach = base_radius + l1 * cos(angle)
-            centres.append((cos_a * reach - offset_x, sin_a * reach - offset_y,
-                            -l1 * sin(angle), l2))
-        x, y, z = self.position.tolist()
-        for _ in range(self.max_iterations):
-            units, residuals = [], []
-            for cx, cy, cz, l2 in centres:
-                dx, dy, dz = x - cx, y - cy, z - cz
-                dist = sqrt(dx * dx + dy * dy + dz * dz)
-                if not dist > 0.0:
-                    return None
-                units.append((dx / dist, dy / dist, dz / dist))
-                residuals.append(dist - l2)
-            step = solve_spd3(*sum(normal_equations3(units, residuals), ()))
-            if step is None:
-                return None
-            x, y, z = x - step[0], y - step[1], z - step[2]
-            if step[0] * step[0] + step[1] * step[1] + step[2] * step[2] < self.tolerance ** 2:
-                rms = sqrt(sum(r * r for r in residuals) / len(residuals))
-                return np.array([x, y, z]), rms
-        return None
 
     def estimate(self, q, qdot):
         """:class:`PlatformState` from q (n,) rad and qdot (n,) rad/s, with J and M(p) from
@@ -131,8 +101,11 @@ class StateEstimator:
         """
         p = self.forward_kinematics(q)
         jac, mass = self.robot.jacobian_and_mass(p)
-        # v from the normal equations (J^T J) v = J^T qdot, written out.
-        v = solve3(*normal_equations3(jac.tolist(), np.asarray(qdot, dtype=float).tolist()))
+        rates = np.asarray(qdot, dtype=float)
+        v = np.empty(3)
+        if rates.shape != (self.robot.n,) or not point_kernels.least_squares_velocity(
+                jac, rates, v):
+            v = np.linalg.solve(jac.T @ jac, jac.T @ rates)   # raises as it always did
         return PlatformState(p, v, jac, self.residual, mass)
 
 

@@ -78,7 +78,7 @@ class DynamicsMixin(KinematicsMixin):
         """
         point = single_point(points)
         if point is not None:
-            return symmetric(self._point_terms(point, AT_REST)[2])
+            return symmetric(self._point_terms(point, AT_REST).terms[:6])
         pts, single = as_points(points)
         mass, _, _ = self._dynamics_terms(pts, np.zeros_like(pts))
         return mass[0] if single else mass
@@ -94,8 +94,9 @@ class DynamicsMixin(KinematicsMixin):
         one_point = single_call(points, velocities, accelerations)
         if one_point is not None and is_vector_or_none(external_force, 3):
             point, velocity, acceleration = one_point
-            _, _, mass, bias = self._point_terms(point, velocity)
-            return point_wrench(mass, bias, acceleration, optional_force(external_force))
+            terms = self._point_terms(point, velocity)
+            return point_wrench(terms.mass, terms.bias, acceleration,
+                                optional_force(external_force))
         pts, single = as_points(points)
         vel = np.broadcast_to(np.asarray(velocities, dtype=float), pts.shape)
         acc = np.broadcast_to(np.asarray(accelerations, dtype=float), pts.shape)
@@ -109,7 +110,7 @@ class DynamicsMixin(KinematicsMixin):
         """Static wrench that holds the platform still against gravity, N: W(p, 0, 0)."""
         point = single_point(points)
         if point is not None:
-            return np.array(self._point_terms(point, AT_REST)[3])
+            return self._point_terms(point, AT_REST).terms[6:]
         pts, single = as_points(points)
         _, bias, _ = self._dynamics_terms(pts, np.zeros_like(pts))
         return bias[0] if single else bias
@@ -124,8 +125,8 @@ class DynamicsMixin(KinematicsMixin):
         if (one_point is not None and np.shape(tau) == (self.n,)
                 and is_vector_or_none(external_force, 3)):
             point, velocity = one_point
-            arms, _, mass, bias = self._point_terms(point, velocity)
-            return point_acceleration([arm[1:4] for arm in arms], mass, bias,
+            terms = self._point_terms(point, velocity)
+            return point_acceleration(terms.jacobian.tolist(), terms.mass, terms.bias,
                                       np.asarray(tau, dtype=float).tolist(),
                                       optional_force(external_force))
         pts, single = as_points(points)

@@ -18,7 +18,7 @@ from numpy.typing import ArrayLike
 
 from .errors import UnreachableError
 from .point_model import PointModelMixin
-from .shapes import as_points, single_call, single_point
+from .shapes import AT_REST, as_points, single_call, single_point
 
 # Forward kinematics: the per-arm residual (m) under which joint angles count as consistent
 # (they give ~1e-15; measured ones, with noise, far more).
@@ -131,7 +131,7 @@ class KinematicsMixin(PointModelMixin):
         """
         point = single_point(points)
         if point is not None:
-            return np.array(self._point_angles(point)[2])
+            return self._point_q(point)
         pts, single = as_points(points)
         q = self._solve_ik(pts)[0]
         return q[0] if single else q
@@ -187,7 +187,7 @@ class KinematicsMixin(PointModelMixin):
         """
         point = single_point(points)
         if point is not None:
-            return np.array([arm[1:4] for arm in self._point_arms(point)])
+            return self._point_terms(point, AT_REST).jacobian
         pts, single = as_points(points)
         jac = self._arm_state(pts).jacobian
         return jac[0] if single else jac
@@ -258,9 +258,8 @@ class KinematicsMixin(PointModelMixin):
         """qdot = J pdot, rad/s.  (3,),(3,) -> (n,); (k,3),(k,3) -> (k,n)."""
         one_point = single_call(points, velocities)
         if one_point is not None:
-            point, (vx, vy, vz) = one_point
-            return np.array([jx * vx + jy * vy + jz * vz
-                             for _, jx, jy, jz, *_ in self._point_arms(point)])
+            point, velocity = one_point
+            return self._point_terms(point, velocity).rates[:, 0].copy()
         pts, single = as_points(points)
         vel = np.broadcast_to(np.asarray(velocities, dtype=float), pts.shape)
         st = self._arm_state(pts)
@@ -278,10 +277,9 @@ class KinematicsMixin(PointModelMixin):
         one_point = single_call(points, velocities, accelerations)
         if one_point is not None:
             point, velocity, (ax, ay, az) = one_point
-            arms = self._point_arms(point)
-            rates = self._point_rates(arms, *velocity)
-            return np.array([jx * ax + jy * ay + jz * az + gamma
-                             for (_, jx, jy, jz, *_), (_, gamma) in zip(arms, rates)])
+            terms = self._point_terms(point, velocity)
+            jac = terms.jacobian
+            return jac[:, 0] * ax + jac[:, 1] * ay + jac[:, 2] * az + terms.rates[:, 1]
         pts, single = as_points(points)
         st = self._arm_state(pts)
         vel = np.broadcast_to(np.asarray(velocities, dtype=float), pts.shape)

@@ -39,10 +39,11 @@ class RobotConstants:
     radial_offset: (n,) r_p - r_b, m.  closure_constant: (n,) l1^2 - l2^2, m^2.
     half_inverse_l1: (n,) 1 / (2 l1), 1/m.  gravity_components: g as 3 floats.
     radial_directions, vertical_directions: (n, 3) (cos a_i, sin a_i, 0) and (0, 0, 1).
-    point_*: the same per-arm constants as tuples of Python floats for the single-point path
-    (indexing numpy arrays element by element is slow): point_geometry (cos, sin,
-    radial_offset, closure_constant, half_inverse_l1, l1) and point_inertia (arm_inertia,
-    cross_mass, gravity_arm_mass) per arm, point_platform_mass, point_platform_force.
+    point_*: the same constants as the compiled single-point kernels take them
+    (:mod:`redelta_core.point_kernels`): point_geometry (n, 6) rows (cos, sin, radial_offset,
+    closure_constant, half_inverse_l1, l1), point_inertia (n, 3) rows (arm_inertia,
+    cross_mass, gravity_arm_mass), point_gravity (3,) g, point_platform_mass float,
+    point_platform_force (3,) gravity_platform_force.
     """
 
     cos: np.ndarray
@@ -62,10 +63,11 @@ class RobotConstants:
     gravity_components: tuple
     radial_directions: np.ndarray
     vertical_directions: np.ndarray
-    point_geometry: tuple
-    point_inertia: tuple
+    point_geometry: np.ndarray
+    point_inertia: np.ndarray
+    point_gravity: np.ndarray
     point_platform_mass: float
-    point_platform_force: tuple
+    point_platform_force: np.ndarray
 
     @classmethod
     def of(cls, robot):
@@ -102,13 +104,20 @@ class RobotConstants:
             gravity_components=tuple(float(g) for g in robot.gravity),
             radial_directions=np.stack([cos_a, sin_a, np.zeros(n)], axis=1),
             vertical_directions=np.outer(np.ones(n), [0.0, 0.0, 1.0]),
-            point_geometry=tuple(zip(
-                cos_a.tolist(), sin_a.tolist(), np.broadcast_to(radial_offset, n).tolist(),
-                closure_constant.tolist(), half_inverse_l1.tolist(), l1.tolist())),
-            point_inertia=tuple(zip(arm_inertia.tolist(), cross_mass.tolist(),
-                                    gravity_arm_mass.tolist())),
+            point_geometry=_frozen(np.stack(np.broadcast_arrays(
+                cos_a, sin_a, radial_offset, closure_constant, half_inverse_l1, l1), axis=1)),
+            point_inertia=_frozen(np.stack(np.broadcast_arrays(
+                arm_inertia, cross_mass, gravity_arm_mass), axis=1)),
+            point_gravity=_frozen(np.array(robot.gravity, dtype=float)),
             point_platform_mass=float(kinetic_platform_mass),
-            point_platform_force=tuple(gravity_platform_force.tolist()))
+            point_platform_force=_frozen(np.array(gravity_platform_force, dtype=float)))
+
+
+def _frozen(array):
+    """A C-contiguous float copy of ``array`` that cannot be written."""
+    array = np.ascontiguousarray(array, dtype=float).copy()
+    array.flags.writeable = False
+    return array
 
 
 def best_triple(x, y):

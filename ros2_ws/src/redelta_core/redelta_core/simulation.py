@@ -12,15 +12,17 @@ every RK4 stage:
 
 tau_applied is the command after the plant's own limits (saturation at its torque_max,
 failed actuators give 0, non-finite entries give 0).  Sensors: q = IK(p), qdot = J v plus
-seeded Gaussian noise.  Pure numpy; never imports rclpy.
+seeded Gaussian noise.  The step runs in the compiled kernel
+:func:`redelta_core.point_kernels.rk4_step`; never imports rclpy.
 """
 
 from dataclasses import dataclass
 
 import numpy as np
 
-from .point_model import point_acceleration
-from .shapes import float_vector, optional_force
+from . import point_kernels
+from .errors import UnreachableError
+from .shapes import float_vector
 
 
 @dataclass(frozen=True)
@@ -61,13 +63,14 @@ def applied_torque(robot, tau, failed):
     saturated at ``robot``'s limits, ``failed`` (n,) bool actuators 0.  Returns (applied,
     limited mask: saturated or non-finite).  Shared by every plant engine.
     """
+    n = robot.n
     raw = np.asarray(tau, dtype=float)
-    finite = np.isfinite(raw)
-    tau = np.where(finite, raw, 0.0)
-    applied = np.clip(tau, robot.torque_min, robot.torque_max)
-    saturated = (applied != tau) | ~finite
-    applied[failed] = 0.0
-    return applied, saturated
+    if raw.shape != (n,):
+        raw = np.broadcast_to(raw, (n,))
+    applied, limited = np.empty(n), np.empty(n, dtype=bool)
+    point_kernels.limit_torque(raw, robot.torque_min, robot.torque_max, failed, applied,
+                               limited)
+    return applied, limited
 
 
 def sensor_reading(rng, q, qdot, effort, position_noise, velocity_noise):
@@ -96,7 +99,15 @@ class PlantSimulator:
         self.robot = robot
         self.dt = float(dt)
         self.friction = friction or Friction()
-        self._frictionless = not (np.any(self.friction.viscous) or np.any(self.friction.coulomb))
+        n = robot.n
+        c = robot.constants
+        # the kernel's constant arguments after (p, v, tau, force): model, then friction
+        self._model = (c.point_geometry, c.point_inertia, c.point_gravity,
+                       c.point_platform_mass, c.point_platform_force,
+                       np.broadcast_to(np.asarray(self.friction.viscous, dtype=float), n).copy(),
+                       np.broadcast_to(np.asarray(self.friction.coulomb, dtype=float), n).copy(),
+                       float(self.friction.smoothing))
+        self._next = np.empty(6)        # (p, v) after a step, written by the kernel
         self.position = np.array(position, dtype=float)
         robot.inverse_kinematics(self.position)   # raises UnreachableError naming the arm
         self.velocity = np.zeros(3) if velocity is None else np.array(velocity, dtype=float)
@@ -109,7 +120,6 @@ class PlantSimulator:
         # non-finite entries, (n,) bool
         self.limited = np.zeros(robot.n, dtype=bool)
         self.steps = 0
-        self._measured = None     # (p, v, single-point terms) of the last measure()
 
     engine = 'model'
 
@@ -133,75 +143,59 @@ class PlantSimulator:
 
     def acceleration(self, p, v, tau, external_force=None):
         """pddot (3,) m/s^2 at (p (3,) m, v (3,) m/s) with applied torque tau (n,) N m plus
-        friction: the RK4 stage of :meth:`step` for array inputs.
+        friction: the RK4 stage of :meth:`step`.  Raises UnreachableError or LinAlgError as
+        :meth:`step`.
         """
-        return np.array(self._stage(float_vector(p, 3, 'point', as_list=False),
-                                    float_vector(v, 3, 'velocity'),
-                                    float_vector(tau, self.robot.n, 'tau'),
-                                    optional_force(external_force)))
+        point = float_vector(p, 3, 'point', as_list=False)
+        out = np.empty(3)
+        status = point_kernels.forward_dynamics(
+            point, float_vector(v, 3, 'velocity', as_list=False),
+            float_vector(tau, self.robot.n, 'tau', as_list=False),
+            self._force(external_force), *self._model, out)
+        self._check(status, point)
+        return out
 
-    def _stage(self, point, velocity, tau, force):
-        """pddot (3 floats, m/s^2) at one RK4 stage: point (3,) array m, velocity, tau (n)
-        and force (3 or None) as floats.  The robot's single-point terms are used directly, so
-        no arrays are built per stage; friction needs qdot = J v of the stage.
-        """
-        arms, rates, mass, bias = self.robot._point_terms(point, velocity)
-        if not self._frictionless:
-            friction = self.friction.torque(np.array([rate[0] for rate in rates]))
-            tau = [t + f for t, f in zip(tau, friction.tolist())]
-        return point_acceleration([arm[1:4] for arm in arms], mass, bias, tau, force).tolist()
+    @staticmethod
+    def _force(external_force):
+        if external_force is None:
+            return np.zeros(3)
+        return float_vector(external_force, 3, 'external_force', as_list=False)
+
+    def _check(self, status, point):
+        if status == point_kernels.OK:
+            return
+        if status == point_kernels.NOT_POSITIVE_DEFINITE:
+            raise np.linalg.LinAlgError(
+                f'mass matrix not positive definite at p = {np.asarray(point).tolist()} m')
+        raise UnreachableError(status, np.array(point), None, float(self.robot.angles[status]))
 
     def step(self, tau, external_force=None):
         """Advance one step dt with the command ``tau`` (n,) held constant; returns the applied
         torque (n,).  Raises UnreachableError (and leaves the state as it was) when the step
-        would leave the workspace.
+        would leave the workspace, LinAlgError at a singular state.
 
-        Classic RK4 on (p, v) with pddot from the forward dynamics above.  The first stage
-        reuses the terms :meth:`measure` computed at this very state, if it did.
-        ``limited`` is set to the command's saturated or non-finite entries first, so it
-        describes the command even when the step raises.
+        Classic RK4 on (p, v) with pddot from the forward dynamics above
+        (:func:`redelta_core.point_kernels.rk4_step`).  ``limited`` is set to the command's
+        saturated or non-finite entries first, so it describes the command even when the step
+        raises.
         """
         applied, self.limited = self.limit(tau)
-        torque = applied.tolist()
-        force = optional_force(external_force)
-        dt, half = self.dt, 0.5 * self.dt
-        p, v = self.position.tolist(), self.velocity.tolist()
-        measured = self._measured
-        if (measured is not None and measured[0] == p and measured[1] == v
-                and self._frictionless):
-            rows, mass, bias = measured[2]
-            k1v = point_acceleration(rows, mass, bias, torque, force).tolist()
-        else:
-            k1v = self._stage(self.position, v, torque, force)
-        k2p = [vi + half * ai for vi, ai in zip(v, k1v)]
-        k2v = self._stage(np.array([pi + half * vi for pi, vi in zip(p, v)]), k2p, torque,
-                          force)
-        k3p = [vi + half * ai for vi, ai in zip(v, k2v)]
-        k3v = self._stage(np.array([pi + half * vi for pi, vi in zip(p, k2p)]), k3p, torque,
-                          force)
-        k4p = [vi + dt * ai for vi, ai in zip(v, k3v)]
-        k4v = self._stage(np.array([pi + dt * vi for pi, vi in zip(p, k3p)]), k4p, torque,
-                          force)
-        sixth = dt / 6.0
-        position = np.array([pi + sixth * (a + 2.0 * b + 2.0 * c + d) for pi, a, b, c, d
-                             in zip(p, v, k2p, k3p, k4p)])
-        # Every stage was reachable, but the combination need not be: check it before
-        # committing, so a step either advances to a reachable state or changes nothing.
-        self.robot._point_angles(position)
-        self.position = position
-        self.velocity = np.array([vi + sixth * (a + 2.0 * b + 2.0 * c + d) for vi, a, b, c, d
-                                  in zip(v, k1v, k2v, k3v, k4v)])
+        after = self._next
+        status = point_kernels.rk4_step(self.position, self.velocity, applied,
+                                        self._force(external_force), self.dt, *self._model,
+                                        after)
+        # every stage and the result were reachable, or nothing changes
+        self._check(status, after[:3])
+        self.position = after[:3].copy()
+        self.velocity = after[3:].copy()
         self.applied = applied
         self.steps += 1
-        self._measured = None
         return applied
 
     def measure(self):
         """Sensor reading at the current state (:class:`Measurement`), noise included."""
-        dynamics = self.robot.point_dynamics(self.position, self.velocity)
-        # the next step's first RK4 stage is at this same state: keep its terms
-        self._measured = (self.position.tolist(), self.velocity.tolist(), dynamics.terms)
-        return sensor_reading(self._rng, dynamics.q, dynamics.joint_velocities, self.applied,
+        terms = self.robot._point_terms(self.position, self.velocity)
+        return sensor_reading(self._rng, terms.q, terms.rates[:, 0].copy(), self.applied,
                               self.position_noise, self.velocity_noise)
 
     def kinetic_energy(self):

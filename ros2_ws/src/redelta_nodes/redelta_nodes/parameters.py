@@ -201,8 +201,12 @@ def resolve_config(path, kind):
 
 
 def load_robot_parameter(path, payload_mass=0.0):
-    """The Robot of a robot YAML parameter (a path or a topology name like '4n-3')."""
+    """The Robot of a robot YAML parameter (a path or a topology name like '4n-3'), with the
+    compiled single-point kernels loaded for it: a node pays that at start, not on its first
+    message (redelta_core.kernel_cache).
+    """
     from redelta_core import RobotConfigError, load_robot
+    from redelta_core.kernel_cache import warm_up
     if not path:
         raise StartupError("parameter 'robot': required (path of a robot YAML, e.g. "
                            "config/robots/4n-3.yaml)")
@@ -210,7 +214,9 @@ def load_robot_parameter(path, payload_mass=0.0):
         robot = load_robot(resolve_config(path, 'robots'))
     except RobotConfigError as exc:
         raise StartupError(f"parameter 'robot': {exc}") from None
-    return robot.with_payload(payload_mass) if payload_mass else robot
+    robot = robot.with_payload(payload_mass) if payload_mass else robot
+    warm_up(robot)
+    return robot
 
 
 def finite_vector(length=3, positive=False):

@@ -1,0 +1,60 @@
+# Copyright 2026 The redelta authors
+# SPDX-License-Identifier: Apache-2.0
+"""Compile the single-point kernels (:mod:`redelta_core.point_kernels`) ahead of their first
+use, for the argument types of their real callers, into numba's on-disk cache.
+
+    python -m redelta_core.kernel_cache ROBOT.yaml
+
+``make setup`` runs it after every build, so no node compiles at start-up (a few seconds
+on a 2-core machine); a node that finds no cache compiles by itself, with the same result.
+"""
+
+import sys
+import time
+
+import numpy as np
+
+
+def warm_up(robot) -> None:
+    """Run every path that calls a kernel once, at a reachable point on the workspace's
+    axis.
+    """
+    from .control import StateEstimator
+    from .simulation import Friction, PlantSimulator, applied_torque
+
+    grid = robot.workspace_grid(spacing=0.05, margin=0.05)
+    if not len(grid):
+        return                          # no such point: the kernels compile on first use
+    point = grid[np.argmin(np.linalg.norm(grid[:, :2], axis=1) + np.abs(grid[:, 2] - np.median(
+        grid[:, 2])))]
+    velocity = np.array([0.1, -0.2, 0.3])
+    robot.point_dynamics(point, velocity)
+    robot.jacobian_and_mass(point)
+    robot.inverse_kinematics(point)
+    for friction in (None, Friction(viscous=0.1, coulomb=0.1)):
+        plant = PlantSimulator(robot, 1e-3, point, velocity, friction=friction)
+        measured = plant.measure()
+        plant.step(robot.gravity_wrench(point) @ np.linalg.pinv(robot.jacobian(point)))
+        plant.acceleration(point, velocity, np.zeros(robot.n))
+    estimator = StateEstimator(robot)
+    for _ in range(2):                  # the first estimate is the full FK; then the kernel
+        estimator.estimate(measured.position, measured.velocity)
+    applied_torque(robot, np.zeros(robot.n), np.zeros(robot.n, dtype=bool))
+
+
+def main(argv=None) -> int:
+    from .config import load_robot
+
+    paths = sys.argv[1:] if argv is None else argv
+    if not paths:
+        print('usage: python -m redelta_core.kernel_cache ROBOT.yaml [...]', file=sys.stderr)
+        return 2
+    started = time.perf_counter()
+    for path in paths:
+        warm_up(load_robot(path))
+    print(f'single-point kernels compiled and cached in {time.perf_counter() - started:.1f} s')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
