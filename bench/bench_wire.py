@@ -2,7 +2,8 @@
 codecs of redelta_nodes.wire (per message type, serialize vs encode and deserialize vs
 decode, interleaved, median of REPEATS), and a sensor_msgs/JointState ping-pong (the
 distributor's answer to a state, without the work): two nodes in one process or in two,
-EventsExecutor or SingleThreadedExecutor, samples as message objects or as bytes.  The chain
+EventsExecutor or SingleThreadedExecutor, samples as message objects or as bytes, and
+between two processes over Fast DDS's shared-memory or UDP transport alone.  The chain
 pays these per step: its layouts (one process per node, or shared processes) and the raw
 per-step topics come from these figures (docs/nodes.md, "Process layouts")."""
 
@@ -20,6 +21,7 @@ REPEATS = 5
 NUMBER = 500
 NAMES = ['arm_1', 'arm_2', 'arm_3', 'arm_4']
 PING_PONG = Path(__file__).resolve().parent / 'ping_pong.py'
+TRANSPORTS = ('SHM', 'UDPv4')
 
 
 def _codec_cases():
@@ -99,6 +101,14 @@ def run(output_dir):
                 started = time.perf_counter()
                 cases[label] = _ping_pong(processes, executor, raw, env)
                 cases[label]['wall_s'] = time.perf_counter() - started
+    # Fast DDS's transports between two processes (the default is shared memory plus UDP):
+    # whether the transport, rather than rclpy, sets the cost of a message
+    for transport in TRANSPORTS:
+        label = f'two_processes_events_bytes_transport_{transport.lower()}'
+        started = time.perf_counter()
+        cases[label] = _ping_pong(2, 'events', True,
+                                  dict(env, FASTDDS_BUILTIN_TRANSPORTS=transport))
+        cases[label]['wall_s'] = time.perf_counter() - started
     result['ping_pong'] = cases
     result['round_trips'] = ROUND_TRIPS
     return result

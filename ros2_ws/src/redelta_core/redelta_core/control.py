@@ -82,7 +82,7 @@ class StateEstimator:
         """Platform position (3,) m for joint angles q (n,) rad; ``residual`` then holds its
         RMS loop-closure residual (m).
         """
-        angles = np.asarray(q, dtype=float)
+        angles = point_kernels.kernel_array(q)
         # Other shapes go to the full FK, which raises for them as before.
         if (self.position is not None and angles.shape == (self.robot.n,)
                 and point_kernels.gauss_newton_fk(angles, self._arms, self.position,
@@ -101,7 +101,7 @@ class StateEstimator:
         """
         p = self.forward_kinematics(q)
         jac, mass = self.robot.jacobian_and_mass(p)
-        rates = np.asarray(qdot, dtype=float)
+        rates = point_kernels.kernel_array(qdot)
         v = np.empty(3)
         if rates.shape != (self.robot.n,) or not point_kernels.least_squares_velocity(
                 jac, rates, v):

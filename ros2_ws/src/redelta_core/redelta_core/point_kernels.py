@@ -13,7 +13,8 @@ numpy path, which is an independent implementation.
 Conventions: base frame, SI units.  Per-arm constants come as arrays of
 :class:`redelta_core.model_constants.RobotConstants`: ``geometry`` (n, 6) rows (cos a_i,
 sin a_i, r_p - r_b, l1^2 - l2^2, 1 / (2 l1), l1) and ``inertia`` (n, 3) rows (I_i', x_i,
-gravity arm mass).  Kernels write into the output arrays they are given and return an int
+gravity arm mass); every other array argument goes through :func:`kernel_array`.  Kernels
+write into the output arrays they are given and return an int
 status: -1 success, i >= 0 the first arm that cannot reach the point, -2 a mass matrix that
 is not positive definite (a singular or non-finite state).
 
@@ -23,10 +24,20 @@ after an install compiles for a few seconds, later ones load the machine code.
 
 from math import atan2, copysign, cos, inf, sin, sqrt, tanh
 
+import numpy as np
 from numba import njit
 
 OK = -1
 NOT_POSITIVE_DEFINITE = -2
+
+
+def kernel_array(values):
+    """``values`` as a new writable, C-contiguous float64 array: the one array type the
+    kernels are compiled and cached for (numba compiles anew for a read-only or strided
+    array, which would stall the first message that brings one, such as a decoded wire
+    sample).
+    """
+    return np.array(values, dtype=float)
 
 
 @njit(cache=True, nogil=True)

@@ -162,6 +162,7 @@ class PointModelMixin(RobotParameters):
         """
         c = self.constants
         n = self.n
+        point = point_kernels.kernel_array(point)
         closure, atan2_args = np.empty((n, 2)), np.empty((2, 2 * n))
         arm = point_kernels.arm_closures(point, c.point_geometry, closure, atan2_args)
         if arm != point_kernels.OK:
@@ -175,7 +176,8 @@ class PointModelMixin(RobotParameters):
         UnreachableError.
         """
         c = self.constants
-        velocity = np.asarray(velocity, dtype=float)
+        point = point_kernels.kernel_array(point)
+        velocity = point_kernels.kernel_array(velocity)
         n = self.n
         angles, closure = self._point_angles(point)
         terms = PointTerms(np.empty(n), np.empty((n, 3)), np.empty((n, 2)), np.empty(9))

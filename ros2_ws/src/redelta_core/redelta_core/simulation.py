@@ -64,12 +64,14 @@ def applied_torque(robot, tau, failed):
     limited mask: saturated or non-finite).  Shared by every plant engine.
     """
     n = robot.n
-    raw = np.asarray(tau, dtype=float)
+    raw = point_kernels.kernel_array(tau)
     if raw.shape != (n,):
-        raw = np.broadcast_to(raw, (n,))
+        raw = point_kernels.kernel_array(np.broadcast_to(raw, (n,)))
     applied, limited = np.empty(n), np.empty(n, dtype=bool)
-    point_kernels.limit_torque(raw, robot.torque_min, robot.torque_max, failed, applied,
-                               limited)
+    kernel_array = point_kernels.kernel_array
+    point_kernels.limit_torque(raw, kernel_array(robot.torque_min),
+                               kernel_array(robot.torque_max), np.array(failed, dtype=bool),
+                               applied, limited)
     return applied, limited
 
 
@@ -146,11 +148,12 @@ class PlantSimulator:
         friction: the RK4 stage of :meth:`step`.  Raises UnreachableError or LinAlgError as
         :meth:`step`.
         """
-        point = float_vector(p, 3, 'point', as_list=False)
+        kernel_array = point_kernels.kernel_array
+        point = kernel_array(float_vector(p, 3, 'point', as_list=False))
         out = np.empty(3)
         status = point_kernels.forward_dynamics(
-            point, float_vector(v, 3, 'velocity', as_list=False),
-            float_vector(tau, self.robot.n, 'tau', as_list=False),
+            point, kernel_array(float_vector(v, 3, 'velocity', as_list=False)),
+            kernel_array(float_vector(tau, self.robot.n, 'tau', as_list=False)),
             self._force(external_force), *self._model, out)
         self._check(status, point)
         return out
@@ -159,7 +162,8 @@ class PlantSimulator:
     def _force(external_force):
         if external_force is None:
             return np.zeros(3)
-        return float_vector(external_force, 3, 'external_force', as_list=False)
+        return point_kernels.kernel_array(
+            float_vector(external_force, 3, 'external_force', as_list=False))
 
     def _check(self, status, point):
         if status == point_kernels.OK:
