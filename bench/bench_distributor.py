@@ -11,8 +11,10 @@ kinematics node provides it).  Cases:
               call is the two-stage best effort
   qp_overload QP with W x 4: part of the samples exceed the torque box (best effort)
   qp_with_ik  as qp but solve(p, W) computes J(p) itself (adds robot.jacobian)
-The qp cases use the default QP solver, DAQP (exact active set); each *_osqp case repeats
-the case with OSQP (qp_solver='osqp', warm-started ADMM), the alternative, side by side.
+The qp cases use the default QP solver, dual_newton (Newton's method on the 3-D dual,
+compiled and warm-started, with DAQP where it does not converge); each *_daqp case repeats
+the case with DAQP alone (exact active set) and each *_osqp with OSQP (warm-started ADMM),
+side by side.  ``routes`` counts which route answered each solve.
 solve_time is the wall time measured by the distributor (time.perf_counter) per call.
 """
 
@@ -57,18 +59,20 @@ def _run_case(robot, pos, wrench, jac, use_jacobian=True, **kwargs):
         for k in range(WARMUP):
             dist.solve(pos[k], wrench[k], jacobian=jac[k])
         dist.reset()
-        times, through_solver, statuses = np.empty(len(pos)), 0, {}
+        times, through_solver, statuses, routes = np.empty(len(pos)), 0, {}, {}
         gc.collect()
         wall = time.perf_counter()
         for k in range(len(pos)):
             res = dist.solve(pos[k], wrench[k], jacobian=jac[k] if use_jacobian else None)
             times[k] = res.solve_time
-            through_solver += res.solver in ('daqp', 'osqp', 'best_effort', 'fallback')
+            through_solver += res.solver in ('dual_newton', 'daqp', 'osqp', 'best_effort',
+                                             'fallback')
             statuses[res.status.value] = statuses.get(res.status.value, 0) + 1
+            routes[res.solver] = routes.get(res.solver, 0) + 1
         wall = time.perf_counter() - wall
         run = _percentiles(times)
         run.update({'solver_fraction': through_solver / len(pos), 'status_counts': statuses,
-                    'loop_wall_s': wall})
+                    'routes': routes, 'loop_wall_s': wall})
         runs.append(run)
     out = {key: float(np.median([r[key] for r in runs]))
            for key in ('p50_us', 'p99_us', 'max_us', 'mean_us', 'loop_wall_s')}
@@ -76,9 +80,10 @@ def _run_case(robot, pos, wrench, jac, use_jacobian=True, **kwargs):
                 'p99_us_runs': [r['p99_us'] for r in runs],
                 'p99_us_best_run': float(min(r['p99_us'] for r in runs)),
                 'solver_fraction': runs[0]['solver_fraction'],
-                'qp_solver': kwargs.get('qp_solver', 'daqp') if kwargs.get('method') == 'qp'
-                else None,
-                'status_counts': runs[0]['status_counts']})
+                'qp_solver': kwargs.get('qp_solver', 'dual_newton')
+                if kwargs.get('method') == 'qp' else None,
+                'dual_newton_fraction': runs[0]['routes'].get('dual_newton', 0) / len(pos),
+                'status_counts': runs[0]['status_counts'], 'routes': runs[0]['routes']})
     return out
 
 
@@ -96,6 +101,11 @@ def run(output_dir):
             'qp_preload': _run_case(robot, pos, wrench, jac, method='qp', preload=preload),
             'qp_overload': _run_case(robot, pos, 4.0 * wrench, jac, method='qp'),
             'qp_with_ik': _run_case(robot, pos, wrench, jac, use_jacobian=False, method='qp'),
+            'qp_daqp': _run_case(robot, pos, wrench, jac, method='qp', qp_solver='daqp'),
+            'qp_preload_daqp': _run_case(robot, pos, wrench, jac, method='qp', preload=preload,
+                                         qp_solver='daqp'),
+            'qp_overload_daqp': _run_case(robot, pos, 4.0 * wrench, jac, method='qp',
+                                          qp_solver='daqp'),
             'qp_osqp': _run_case(robot, pos, wrench, jac, method='qp', qp_solver='osqp'),
             'qp_preload_osqp': _run_case(robot, pos, wrench, jac, method='qp', preload=preload,
                                          qp_solver='osqp'),
@@ -116,6 +126,9 @@ def run(output_dir):
     qp_cases = ('qp', 'qp_preload', 'qp_overload', 'qp_with_ik')
     results['qp_p99_us_worst_case'] = max(cases[c]['p99_us'] for cases in
                                           results['cases'].values() for c in qp_cases)
+    results['qp_p99_us_worst_case_daqp'] = max(
+        cases[c]['p99_us'] for cases in results['cases'].values()
+        for c in ('qp_daqp', 'qp_preload_daqp', 'qp_overload_daqp'))
     results['qp_p99_us_worst_case_osqp'] = max(
         cases[c]['p99_us'] for cases in results['cases'].values()
         for c in ('qp_osqp', 'qp_preload_osqp', 'qp_overload_osqp'))

@@ -15,7 +15,7 @@ import sys
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-SKIPPED_SUFFIXES = ('_runs', 'status_counts')
+SKIPPED_SUFFIXES = ('_runs', 'status_counts', 'routes')
 MAX_LIST = 6
 
 

@@ -109,8 +109,8 @@ def test_unconstrained_qp_is_the_weighted_minimum_norm(robot, weighting, solver)
         np.testing.assert_allclose(res.tau, expected, atol=1e-9 * np.max(robot.torque_max))
         forced_res = forced.solve(p, W, jacobian=J)
         assert forced_res.solver == solver and forced_res.status is DistributionStatus.OK
-        # DAQP ends on the exact (empty) active set; OSQP to its tolerances
-        atol = 1e-9 * np.max(robot.torque_max) if solver == 'daqp' else 1e-6
+        # DAQP and the dual Newton end on the exact (empty) active set; OSQP to its tolerances
+        atol = 1e-9 * np.max(robot.torque_max) if solver != 'osqp' else 1e-6
         np.testing.assert_allclose(forced_res.tau, expected, atol=atol)
 
 
@@ -428,7 +428,8 @@ def test_narrow_rate_windows_give_the_exact_optimum_for_one_null_dimension():
     """n = 4: the torques realising W are tau(t) = tau_0 + t z (z spans the null space of
     J^T), so the QP is min over t of a parabola on the interval the box leaves: its vertex,
     clipped.  Against that closed form, on rate windows of 0.5-5 N m around random previous
-    torques, DAQP is exact to rounding (OSQP's worst case is printed for comparison)."""
+    torques, DAQP and the dual Newton are exact to rounding (OSQP's worst case is printed for
+    comparison)."""
     robot = load_robot(ROBOTS / '4n-3.yaml')
     rng = np.random.default_rng(21)
     h = weighting_diagonal(robot, 'energy')
@@ -461,4 +462,5 @@ def test_narrow_rate_windows_give_the_exact_optimum_for_one_null_dimension():
             worst[solver] = max(worst[solver], float(np.max(np.abs(res.tau - exact))))
     assert checked >= 100, checked
     assert worst['daqp'] < 1e-9, worst
+    assert worst['dual_newton'] < 1e-9, worst
     print(f'worst |tau - exact| over {checked} windows: {worst}')

@@ -23,8 +23,9 @@ the redundancy (docs/model.md, "Torque distribution"):
 Fast path (exact, not an approximation): when no bound is active the KKT conditions of the QP
 are solved in closed form by the weighted minimum-norm solution
 tau* = D J (J^T D J)^-1 W with D = H^-1 (disabled actuators: D_ii = 0).  If tau* satisfies every
-bound it *is* the QP optimum, so a QP solver (:mod:`.qp_solvers`: DAQP's exact active set by
-default, OSQP as the alternative) is called only when some bound is active.
+bound it *is* the QP optimum, so a QP solver (:mod:`.qp_solvers`: by default Newton's method
+on the 3-D dual, exact, with DAQP's exact active set where it does not converge; DAQP or
+OSQP alone as the alternatives) is called only when some bound is active.
 
 Best effort: when W cannot be realised inside the box the result is lexicographic: first the
 torques inside the box that minimise |J^T tau - W|^2 (the force achieved, F* = J^T tau, is
@@ -102,8 +103,8 @@ class DistributionResult:
     status: :class:`DistributionStatus`.  residual: (3,) N, J^T tau - W (NaN for invalid input).
     solve_time: s, wall time of the call (time.perf_counter).  copper_loss: W,
     sum R_i (tau_i / k_i)^2.  message: '' when OK, else the reason.
-    solver: which route produced tau: 'pinv', 'closed_form', the QP solver's name ('daqp' or
-    'osqp'), 'best_effort', 'fallback' or 'none' (invalid input).
+    solver: which route produced tau: 'pinv', 'closed_form', the QP solver that answered
+    ('dual_newton', 'daqp' or 'osqp'), 'best_effort', 'fallback' or 'none' (invalid input).
     """
 
     tau: np.ndarray
@@ -146,14 +147,15 @@ class TorqueDistributor:
     preload : None or (n,) signed N m: actuator i keeps tau_i sign(pre_i) >= |pre_i| (against
         gear backlash); 0 = no band.  qp only ('pinv' has no null space to use, it ignores it).
     disabled : indices of actuators held at exactly 0 N m (failed or switched off).
-    qp_solver : 'daqp' (exact active set, the default) or 'osqp' (:mod:`.qp_solvers`), for
-        the calls where a bound is active.
+    qp_solver : 'dual_newton' (exact, Newton's method on the 3-D dual with DAQP where it does
+        not converge; the default), 'daqp' (exact active set) or 'osqp'
+        (:mod:`.qp_solvers`), for the calls where a bound is active.
     """
 
     def __init__(self, robot: 'Robot', method: str = 'qp',
                  weighting: Union[str, ArrayLike] = 'energy',
                  rate_limit: Optional[ArrayLike] = None, preload: Optional[ArrayLike] = None,
-                 disabled: Iterable[int] = (), qp_solver: str = 'daqp') -> None:
+                 disabled: Iterable[int] = (), qp_solver: str = 'dual_newton') -> None:
         self.robot = robot
         n = self.n = robot.n
         self.torque_min = np.array(robot.torque_min, dtype=float)
@@ -429,6 +431,7 @@ class TorqueDistributor:
         # Beyond the bound W cannot be realised: straight to the best effort.
         if rank_ok and float(np.max(np.abs(wrench))) <= bound:
             tau, qp_status = self._main(J, wrench, lb, ub)
+            solver = self._solver.route
             if tau is None and qp_status != INFEASIBLE:
                 messages.append(f'{solver} returned {qp_status}')
         if tau is None:

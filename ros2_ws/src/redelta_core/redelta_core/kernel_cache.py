@@ -1,7 +1,8 @@
 # Copyright 2026 The redelta authors
 # SPDX-License-Identifier: Apache-2.0
-"""Compile the single-point kernels (:mod:`redelta_core.point_kernels`) ahead of their first
-use, for the argument types of their real callers, into numba's on-disk cache.
+"""Compile the kernels (the single-point model, :mod:`redelta_core.point_kernels`, and the
+distribution's dual Newton, :mod:`redelta_core.dual_newton`) ahead of their first use, for
+the argument types of their real callers, into numba's on-disk cache.
 
     python -m redelta_core.kernel_cache ROBOT.yaml
 
@@ -20,6 +21,7 @@ def warm_up(robot) -> None:
     axis.
     """
     from .control import StateEstimator
+    from .qp_solvers import DualNewtonSolver
     from .simulation import Friction, PlantSimulator, applied_torque
 
     grid = robot.workspace_grid(spacing=0.05, margin=0.05)
@@ -40,6 +42,11 @@ def warm_up(robot) -> None:
     for _ in range(2):                  # the first estimate is the full FK; then the kernel
         estimator.estimate(measured.position, measured.velocity)
     applied_torque(robot, np.zeros(robot.n), np.zeros(robot.n, dtype=bool))
+    jacobian = robot.jacobian(point)
+    solver = DualNewtonSolver(robot.n, np.ones(robot.n))
+    for _ in range(2):                  # cold, then warm-started
+        solver.solve(jacobian, robot.gravity_wrench(point), robot.torque_min,
+                     robot.torque_max)
 
 
 def main(argv=None) -> int:
@@ -52,7 +59,7 @@ def main(argv=None) -> int:
     started = time.perf_counter()
     for path in paths:
         warm_up(load_robot(path))
-    print(f'single-point kernels compiled and cached in {time.perf_counter() - started:.1f} s')
+    print(f'kernels compiled and cached in {time.perf_counter() - started:.1f} s')
     return 0
 
 

@@ -17,6 +17,13 @@ proximal-point iterations solve it, with a fixed proximal weight of 1e-2 (on J s
 max |J_ij| in [0.5, 1)): the automatic choice stopped short by up to 1e-5 of the force bound
 on far wrenches, 1e-2 ends within 1e-9 of scipy's BVLS on the robots' Jacobians.
 
+``DualNewtonSolver``: the main problem by Newton's method on its 3-D dual, compiled
+(:mod:`redelta_core.dual_newton`), warm-started from the previous call's multipliers: exact
+like DAQP (its last step lands on the optimum to rounding) in a few microseconds, one or two
+steps along a control loop's sequence of problems.  Where it does not converge (a W beyond
+the box, or on its boundary, where the dual has no finite optimum) DAQP solves the problem,
+and the least-squares problem always goes to DAQP.
+
 ``OsqpSolver``: OSQP's ADMM, warm-started, with a fixed sparsity pattern set up once.  Its
 answer is accurate to its tolerances (1e-9 scaled), which a narrow box (a rate window of a
 few N m) makes coarse in the null space; it is kept as the alternative and for comparison.
@@ -33,6 +40,8 @@ import daqp
 import numpy as np
 import osqp
 from scipy import sparse
+
+from . import dual_newton, point_kernels
 
 SOLVED = 'solved'
 INFEASIBLE = 'infeasible'
@@ -51,7 +60,10 @@ _OSQP_SOLVED = (osqp.SolverStatus.OSQP_SOLVED, osqp.SolverStatus.OSQP_SOLVED_INA
 _OSQP_INFEASIBLE = (osqp.SolverStatus.OSQP_PRIMAL_INFEASIBLE,
                     osqp.SolverStatus.OSQP_PRIMAL_INFEASIBLE_INACCURATE)
 
-SOLVERS = ('daqp', 'osqp')
+SOLVERS = ('dual_newton', 'daqp', 'osqp')
+# the steps Newton's method on the dual may take before DAQP takes over: 1-5 suffice for the
+# feasible problems of the bench, and an infeasible one would run to the limit
+DUAL_NEWTON_ITERATIONS = 20
 
 
 def power_of_two_scaled(J, *arrays):
@@ -67,7 +79,9 @@ def power_of_two_scaled(J, *arrays):
 
 
 def make_solver(name, n, h):
-    """The solver ``name`` ('daqp' or 'osqp') for n actuators and weights h (n,)."""
+    """The solver ``name`` (one of SOLVERS) for n actuators and weights h (n,)."""
+    if name == 'dual_newton':
+        return DualNewtonSolver(n, h)
     if name == 'daqp':
         return DaqpSolver(n, h)
     if name == 'osqp':
@@ -78,7 +92,7 @@ def make_solver(name, n, h):
 class DaqpSolver:
     """DAQP, one call per problem (no state but the buffers)."""
 
-    name = 'daqp'
+    name = route = 'daqp'
 
     def __init__(self, n, h):
         self.n = n
@@ -116,10 +130,53 @@ class DaqpSolver:
         return (np.array(x) if status == SOLVED else None), status
 
 
+class DualNewtonSolver:
+    """The main problem by :func:`redelta_core.dual_newton.solve_box_qp`, DAQP where it does
+    not converge and for the least-squares problem.  ``route`` names the solver that
+    answered the last main problem ('dual_newton' or 'daqp').
+    """
+
+    name = 'dual_newton'
+
+    def __init__(self, n, h):
+        self.n = n
+        self._fallback = DaqpSolver(n, h)
+        self._multipliers = np.zeros(3)     # lambda of the last solve, unscaled J and W
+        self._warm = False
+        self._tau = np.empty(n)
+        self.route = self.name
+        self.set_weights(h)
+
+    def set_weights(self, h):
+        self._d = 1.0 / np.array(h, dtype=float)
+        self._fallback.set_weights(h)
+        self._warm = False
+
+    def reset(self):
+        """Forget the warm start."""
+        self._warm = False
+
+    def solve(self, J, wrench, lb, ub):
+        kernel_array = point_kernels.kernel_array
+        status = dual_newton.solve_scaled(
+            kernel_array(J), kernel_array(wrench), self._d, kernel_array(lb), kernel_array(ub),
+            self._multipliers, self._warm, self._tau, DUAL_NEWTON_ITERATIONS)
+        if status == dual_newton.OK:
+            self._warm = True
+            self.route = self.name
+            return self._tau.copy(), SOLVED
+        self._warm = False
+        self.route = self._fallback.name
+        return self._fallback.solve(J, wrench, lb, ub)
+
+    def least_squares(self, J, wrench, lb, ub):
+        return self._fallback.least_squares(J, wrench, lb, ub)
+
+
 class OsqpSolver:
     """OSQP, both problems set up once with a fixed sparsity pattern and warm-started."""
 
-    name = 'osqp'
+    name = route = 'osqp'
 
     def __init__(self, n, h):
         self.n = n
