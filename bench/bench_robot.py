@@ -102,10 +102,13 @@ def _old_vs_new(robot, points, velocities, accelerations, tau):
         return sim.step(t)
     # what the plant node does per step: the sensors of the state, then the step
     figures['plant_measure_and_step'] = {'new_scalar_us': step_us(measure_and_step)}
-    # what the distributor does per state: FK warm-started, v, J and M(p)
+    # what the distributor does per state: FK warm-started from the previous state, v, J and
+    # M(p), along a path of 0.1 mm steps (1 kHz at 0.1 m/s), as the states of a loop come
+    path = start + 1e-4 * np.arange(len(points))[:, None] * np.array([0.6, -0.48, 0.64])
+    path = path[robot.reachable(path)]
     estimator = StateEstimator(robot)
     states = [(robot.inverse_kinematics(p), robot.joint_velocities(p, v))
-              for p, v in zip(points, velocities)]
+              for p, v in zip(path, velocities)]
     estimator.estimate(*states[0])
     figures['state_estimate'] = {
         'new_scalar_us': _per_call_us(lambda q, qd: estimator.estimate(q, qd), states)}
