@@ -142,7 +142,8 @@ def solve_box_qp(J, wrench, d, lb, ub, multipliers, warm, tau, max_iterations):
     """
     n = J.shape[0]
     w0, w1, w2 = wrench[0], wrench[1], wrench[2]
-    tolerance = RESIDUAL * (1.0 + max(abs(w0), abs(w1), abs(w2)))
+    scale = 1.0 + max(abs(w0), abs(w1), abs(w2))
+    tolerance, exact_tolerance = RESIDUAL * scale, EXACT_RESIDUAL * scale
     side = np.zeros(n, dtype=np.int8)
     trial_side = np.zeros(n, dtype=np.int8)
     trial_tau = np.empty(n)
@@ -178,9 +179,8 @@ def solve_box_qp(J, wrench, d, lb, ub, multipliers, warm, tau, max_iterations):
                 trial = t0 * w0 + t1 * w1 + t2 * w2 + _torques(J, d, lb, ub, t0, t1, t2,
                                                                trial_tau, trial_side)
                 if damping == 0.0 and step == 1.0:
-                    exact = _same_sides(side, trial_side) and _residual(
-                        J, wrench, trial_tau) <= EXACT_RESIDUAL * (1.0 + max(
-                            abs(w0), abs(w1), abs(w2)))
+                    exact = (_same_sides(side, trial_side)
+                             and _residual(J, wrench, trial_tau) <= exact_tolerance)
                 if exact or trial >= value + ARMIJO * step * slope:
                     accepted = True
                     break

@@ -3,9 +3,10 @@
 """3 x 3 linear algebra on Python floats for the single-point fast paths.
 
 A (3, 3) numpy solve costs several microseconds of call overhead, far more than the few dozen
-floating-point operations it needs; the 1 kHz control loop and the plant's RK4 stages solve
-one small symmetric positive definite system per call (the mass matrix), so they write it
-out.
+floating-point operations it needs; the single-point forward dynamics in Python
+(:func:`redelta_core.point_model.point_acceleration`) solves one small symmetric positive
+definite system per call (the mass matrix), so it writes it out.  The plant's RK4 step and
+the control loop's estimate solve theirs inside the compiled kernels.
 """
 
 import numpy as np

@@ -37,12 +37,12 @@ class RobotConstants:
     gravity_arm_mass: (n,) m_c r_c / l1 + m_e + m_r, kg (dV/dq_i = -that g . dB_i/dq_i).
     triple: the three arms whose base joints span the largest triangle (trilateration).
     radial_offset: (n,) r_p - r_b, m.  closure_constant: (n,) l1^2 - l2^2, m^2.
-    half_inverse_l1: (n,) 1 / (2 l1), 1/m.  gravity_components: g as 3 floats.
+    half_inverse_l1: (n,) 1 / (2 l1), 1/m.  gravity_components: (3,) g, m/s^2.
     radial_directions, vertical_directions: (n, 3) (cos a_i, sin a_i, 0) and (0, 0, 1).
     point_*: the same constants as the compiled single-point kernels take them
     (:mod:`redelta_core.point_kernels`): point_geometry (n, 6) rows (cos, sin, radial_offset,
     closure_constant, half_inverse_l1, l1), point_inertia (n, 3) rows (arm_inertia,
-    cross_mass, gravity_arm_mass), point_gravity (3,) g, point_platform_mass float,
+    cross_mass, gravity_arm_mass), point_platform_mass float,
     point_platform_force (3,) gravity_platform_force.
     """
 
@@ -60,12 +60,11 @@ class RobotConstants:
     radial_offset: np.ndarray
     closure_constant: np.ndarray
     half_inverse_l1: np.ndarray
-    gravity_components: tuple
+    gravity_components: np.ndarray
     radial_directions: np.ndarray
     vertical_directions: np.ndarray
     point_geometry: np.ndarray
     point_inertia: np.ndarray
-    point_gravity: np.ndarray
     point_platform_mass: float
     point_platform_force: np.ndarray
 
@@ -101,14 +100,13 @@ class RobotConstants:
             triple=best_triple(cos_a * robot.base_radius, sin_a * robot.base_radius),
             radial_offset=radial_offset, closure_constant=closure_constant,
             half_inverse_l1=half_inverse_l1,
-            gravity_components=tuple(float(g) for g in robot.gravity),
+            gravity_components=_frozen(robot.gravity),
             radial_directions=np.stack([cos_a, sin_a, np.zeros(n)], axis=1),
             vertical_directions=np.outer(np.ones(n), [0.0, 0.0, 1.0]),
             point_geometry=_frozen(np.stack(np.broadcast_arrays(
                 cos_a, sin_a, radial_offset, closure_constant, half_inverse_l1, l1), axis=1)),
             point_inertia=_frozen(np.stack(np.broadcast_arrays(
                 arm_inertia, cross_mass, gravity_arm_mass), axis=1)),
-            point_gravity=_frozen(np.array(robot.gravity, dtype=float)),
             point_platform_mass=float(kinetic_platform_mass),
             point_platform_force=_frozen(np.array(gravity_platform_force, dtype=float)))
 

@@ -182,8 +182,8 @@ class PointModelMixin(RobotParameters):
         angles, closure = self._point_angles(point)
         terms = PointTerms(np.empty(n), np.empty((n, 3)), np.empty((n, 2)), np.empty(9))
         point_kernels.point_terms(point, velocity, angles, closure, c.point_geometry,
-                                  c.point_inertia, c.point_gravity, c.point_platform_mass,
-                                  c.point_platform_force, *terms)
+                                  c.point_inertia, c.gravity_components,
+                                  c.point_platform_mass, c.point_platform_force, *terms)
         return terms
 
     def _point_q(self, point):

@@ -64,11 +64,11 @@ def applied_torque(robot, tau, failed):
     limited mask: saturated or non-finite).  Shared by every plant engine.
     """
     n = robot.n
-    raw = point_kernels.kernel_array(tau)
-    if raw.shape != (n,):
-        raw = point_kernels.kernel_array(np.broadcast_to(raw, (n,)))
-    applied, limited = np.empty(n), np.empty(n, dtype=bool)
     kernel_array = point_kernels.kernel_array
+    raw = kernel_array(tau)
+    if raw.shape != (n,):
+        raw = kernel_array(np.broadcast_to(raw, (n,)))
+    applied, limited = np.empty(n), np.empty(n, dtype=bool)
     point_kernels.limit_torque(raw, kernel_array(robot.torque_min),
                                kernel_array(robot.torque_max), np.array(failed, dtype=bool),
                                applied, limited)
@@ -104,7 +104,7 @@ class PlantSimulator:
         n = robot.n
         c = robot.constants
         # the kernel's constant arguments after (p, v, tau, force): model, then friction
-        self._model = (c.point_geometry, c.point_inertia, c.point_gravity,
+        self._model = (c.point_geometry, c.point_inertia, c.gravity_components,
                        c.point_platform_mass, c.point_platform_force,
                        np.broadcast_to(np.asarray(self.friction.viscous, dtype=float), n).copy(),
                        np.broadcast_to(np.asarray(self.friction.coulomb, dtype=float), n).copy(),
