@@ -178,7 +178,8 @@ class DistributorNode(ControlNode):
         self.command = None             # the serialized joint_command of last_command
         self.command_sent = False       # ... and whether it was published
         self.pub = self.create_publisher(self.interface.command_type,
-                                         self.interface.command_topic, qos.control(self.lockstep))
+                                         self.interface.command_topic,
+                                         qos.control_writer(self.lockstep))
         self.subscribers_ready = False
         self.create_subscription(JointState, self.state_topic, self._on_state,
                                  qos.control(self.lockstep), raw=True)

@@ -174,7 +174,7 @@ class PlantNode(ControlNode):
         self.external_force = None
         self.clock_msg = Clock()
         self.state_pub = self.create_publisher(JointState, self.interface.state_topic,
-                                               qos.control(self.lockstep))
+                                               qos.control_writer(self.lockstep))
         self.pose_pub = self.create_publisher(PoseStamped, 'platform_pose', qos.MONITOR)
         self.clock_pub = self.create_publisher(Clock, '/clock', qos.control(self.lockstep)) \
             if self.lockstep else None

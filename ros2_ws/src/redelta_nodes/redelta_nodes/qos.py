@@ -11,6 +11,13 @@
   acknowledged: a recorder whose process is held up (a loaded machine) for longer than the
   writer's history lasts loses them.  With 100 a 0.3 s stop lost about 150 samples
   (tests/integration/test_chain.py::test_frozen_monitor_loses_no_sample).
+- CONTROL_WRITER: what the plant and the distributor publish joint_states and joint_command
+  with in lockstep: CONTROL, but transient-local.  DDS discovery is not symmetric: a writer
+  may count a reader (the plant's and the distributor's reader gates) before that reader has
+  matched the writer, and a volatile reader drops what came in between.  A transient-local
+  reader (a recorder asks for one when every writer offers it) gets the writer's history on
+  matching, so a recorder loses no step to discovery; volatile readers (the plant, the
+  distributor, an effort controller) match it as before.
 - STREAM: reference, joint_reference, wrench_feedforward.  Reliable, keep-last 1000,
   transient-local.  In lockstep the trajectory runs up to `lookahead` steps ahead of the
   clock, so bursts of several samples are normal and none may be dropped; transient-local
@@ -37,6 +44,7 @@ def _reliable(depth, durability=DurabilityPolicy.VOLATILE):
 
 
 CONTROL = _reliable(1000)
+CONTROL_WRITER = _reliable(1000, DurabilityPolicy.TRANSIENT_LOCAL)
 STREAM = _reliable(1000, DurabilityPolicy.TRANSIENT_LOCAL)
 EVENTS = _reliable(10)
 MONITOR = _reliable(1000)
@@ -53,6 +61,11 @@ RECORDER_STREAM = _reliable(1000, DurabilityPolicy.TRANSIENT_LOCAL)
 def control(lockstep):
     """Profile of joint_command, joint_states, external_wrench and /clock."""
     return CONTROL if lockstep else REALTIME
+
+
+def control_writer(lockstep):
+    """Profile of the joint_command and joint_states writers."""
+    return CONTROL_WRITER if lockstep else REALTIME
 
 
 def stream(lockstep):
