@@ -114,3 +114,43 @@ def test_single_threaded_executor_gives_the_same_outputs(ros_node, kin, tmp_path
                                    atol=1e-12)
     finally:
         assert proc.stop() == 0, proc.output()
+
+
+def test_real_time_takes_every_reference_in_batches(ros_node, tmp_path):
+    """lockstep: false: the references wait in DDS and are taken every poll_period, all that
+    came; a burst of them is answered, every one, in order, with the core model's values."""
+    from geometry_msgs.msg import WrenchStamped
+    from sensor_msgs.msg import JointState
+    from trajectory_msgs.msg import MultiDOFJointTrajectory
+    from redelta_nodes import qos
+    joints, wrenches = [], []
+    ros_node.create_subscription(JointState, '/rt/joint_reference', joints.append,
+                                 qos.REALTIME_STREAM)
+    ros_node.create_subscription(WrenchStamped, '/rt/wrench_feedforward', wrenches.append,
+                                 qos.REALTIME_STREAM)
+    pub = ros_node.create_publisher(MultiDOFJointTrajectory, '/rt/reference',
+                                    qos.REALTIME_STREAM)
+    proc = NodeProcess('redelta_nodes', 'kinematics', log_dir=tmp_path, label='rt',
+                       ros_args=['--params-file', str(NODES / 'kinematics.yaml'),
+                                 '-p', 'lockstep:=false', '-p', 'use_sim_time:=false',
+                                 '-p', 'poll_period:=0.02', '-r', '__ns:=/rt']).start()
+    try:
+        spin_until(ros_node, lambda: pub.get_subscription_count() > 0 and
+                   len(ros_node.get_publishers_info_by_topic('/rt/wrench_feedforward')) > 0,
+                   20.0, 'real-time kinematics', [proc])
+        rng = np.random.default_rng(9)
+        points = [(np.array([0.0, 0.0, -0.8]) + rng.uniform(-0.05, 0.05, 3),
+                   rng.uniform(-0.5, 0.5, 3), rng.uniform(-5, 5, 3)) for _ in range(30)]
+        for k, (p, v, a) in enumerate(points):
+            pub.publish(reference(p, v, a, ns=1_000_000 * (k + 1)))
+        spin_until(ros_node, lambda: len(joints) >= 30 and len(wrenches) >= 30, 10.0,
+                   'the 30 answers', [proc])
+        stamps = [1_000_000 * (k + 1) for k in range(30)]
+        assert [m.header.stamp.nanosec for m in joints] == stamps
+        for (p, v, a), js, w in zip(points, joints, wrenches):
+            np.testing.assert_allclose(js.position, ROBOT.inverse_kinematics(p), atol=1e-12)
+            np.testing.assert_allclose(js.velocity, ROBOT.jacobian(p) @ v, atol=1e-12)
+            force = np.array([w.wrench.force.x, w.wrench.force.y, w.wrench.force.z])
+            np.testing.assert_allclose(force, ROBOT.task_wrench(p, v, a), atol=1e-9)
+    finally:
+        assert proc.stop() == 0, proc.output()

@@ -137,3 +137,56 @@ def test_parameter_services_refuse_what_rclpy_cannot_parse(ros_node, tmp_path):
     finally:
         assert node.stop() == 0, node.output()
     assert 'Traceback' not in node.output()
+
+
+def test_polled_subscription_waits_in_dds_until_polled(ros_node):
+    """A polled subscription is a DDS reader the executor never wakes for: spinning hands
+    nothing to its callback; poll() hands what the reader holds, oldest first, as the bytes
+    that were published, at most ``limit`` per call, and the writer counts it as a reader."""
+    import time
+
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from rclpy.serialization import deserialize_message
+    from redelta_nodes.node_base import ControlNode
+    from std_msgs.msg import Float64
+
+    profile = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5,
+                         reliability=ReliabilityPolicy.RELIABLE)
+    node = ControlNode('polled_probe', namespace='delta')
+    seen = []
+    polled = node.create_polled_subscription(Float64, 'polled_values', seen.append, profile,
+                                             limit=2)
+    assert polled.topic_name == '/delta/polled_values'
+    with pytest.raises(ValueError, match='raw=True'):
+        node.create_polled_subscription(Float64, 'other', seen.append, profile, raw=False)
+    pub = ros_node.create_publisher(Float64, 'polled_values', profile)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    executor.add_node(ros_node)
+    try:
+        spin_until(ros_node, lambda: pub.get_subscription_count() == 1, 10.0, 'the reader')
+        for value in range(7):                      # depth 5: the two oldest are dropped
+            pub.publish(Float64(data=float(value)))
+        deadline = time.monotonic() + 1.0
+        while time.monotonic() < deadline:          # the executor must not take them
+            executor.spin_once(timeout_sec=0.05)
+        assert seen == []
+        assert polled.poll() == 2 and polled.poll() == 2 and polled.poll() == 1
+        assert polled.poll() == 0
+        values = [deserialize_message(data, Float64).data for data in seen]
+        assert values == [2.0, 3.0, 4.0, 5.0, 6.0]
+
+        def raising(data):
+            raise RuntimeError('bad sample')
+        polled.callback = node.guard.wrap('polled_values', raising)
+        pub.publish(Float64(data=7.0))
+        deadline = time.monotonic() + 5.0
+        while polled.poll() == 0 and time.monotonic() < deadline:
+            rclpy.spin_once(ros_node, timeout_sec=0.01)
+        assert node.guard.counts == {'polled_values': 1}
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+    assert node.polled == []

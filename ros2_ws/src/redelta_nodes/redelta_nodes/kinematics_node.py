@@ -8,7 +8,10 @@ For every ``reference`` (platform p, v, a) it publishes, with the same stamp:
 - ``wrench_feedforward`` (geometry_msgs/WrenchStamped, base frame): the task wrench
   W = M(p) a + h(p, v) N that makes the platform follow the reference.
 A malformed or unreachable reference is dropped with a throttled warning and a diagnostic;
-a second writer on ``reference`` is reported as ERROR.
+a second writer on ``reference`` is reported as ERROR.  In lockstep each reference is taken as
+it comes; in real time they wait in DDS and are taken every ``poll_period`` in one wake-up
+(node_base.PolledSubscription): they come ``lookahead`` periods ahead of their time, and one
+wake-up per reference costs more CPU than its model evaluation.
 """
 
 from geometry_msgs.msg import WrenchStamped
@@ -33,6 +36,9 @@ def parameter_specs():
              (0.0, 100.0), read_only=True),
         Spec('lockstep', True, 'lockstep QoS (deep, transient-local) or real-time QoS (newest '
              'sample only)', read_only=True),
+        Spec('poll_period', 0.005, 'real time: references are taken this often (s), all that '
+             'came in one wake-up; keep it well below the lead they come with (the '
+             "trajectory's lookahead periods, 50 ms at 1 kHz)", (0.0005, 0.05), read_only=True),
         executor_spec(),
     ]
 
@@ -56,8 +62,14 @@ class KinematicsNode(ControlNode):
                                                qos.stream(self.lockstep))
         self.wrench_pub = self.create_publisher(WrenchStamped, 'wrench_feedforward',
                                                 qos.stream(self.lockstep))
-        self.create_subscription(MultiDOFJointTrajectory, 'reference', self._on_reference,
-                                 qos.stream(self.lockstep), raw=True)
+        if self.lockstep:
+            self.create_subscription(MultiDOFJointTrajectory, 'reference', self._on_reference,
+                                     qos.stream(self.lockstep), raw=True)
+        else:
+            self.references = self.create_polled_subscription(
+                MultiDOFJointTrajectory, 'reference', self._on_reference,
+                qos.stream(self.lockstep), raw=True)
+            self.create_timer(self.params['poll_period'], self._take_references)
         self.count = 0
         self.watch = PublisherWatch(self, {'reference': 1}, self._report)
         self.create_timer(0.5, self._report, clock=STEADY)
@@ -80,6 +92,9 @@ class KinematicsNode(ControlNode):
         self.wrench_pub.publish(self.wrench_layout.encode((*stamp, *wrench.tolist(), 0.0, 0.0,
                                                            0.0)))
         self.count += 1
+
+    def _take_references(self):
+        self.references.poll()
 
     def _report(self):
         self.publish_status(self.input_values({'references': self.count}))

@@ -27,7 +27,9 @@ import traceback
 
 from rcl_interfaces.msg import ParameterType, SetParametersResult
 from rcl_interfaces.srv import SetParameters, SetParametersAtomically
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
+from rclpy.type_support import check_is_valid_msg_type
 from rosgraph_msgs.msg import Clock
 
 from .common import ERROR, OK, STEADY, WARN, ThrottledLog
@@ -139,6 +141,49 @@ class PublisherWatch:
         return self.problem
 
 
+class PolledSubscription:
+    """A subscription that no executor wakes for: its samples wait in the DDS reader (its QoS
+    history, KEEP_LAST ``depth``) until the node calls :meth:`poll`, which hands each one,
+    oldest first and at most ``limit`` per call, to ``callback`` as serialized bytes.
+
+    For inputs off the control loop's critical path that a node can take on its own timer
+    (the state a real-time trajectory supervises on its tick, the references a real-time
+    kinematics node takes in batches): each executor wake-up costs more CPU than these
+    callbacks' work (docs/benchmarks.md, wire).  Not for the distributor's feed-forward: taken
+    in the state's callback it lengthens the state-to-command path of a shared process.
+
+    The reader is an ordinary DDS reader (it counts in a writer's subscription count, it
+    matches the same QoS); it is made with rclpy's subscription handle, as
+    ``Node.create_subscription`` makes it, without registering it with the node's executor
+    (rclpy 7.1).
+    """
+
+    def __init__(self, node, msg_type, topic, callback, qos_profile, limit=1000):
+        check_is_valid_msg_type(msg_type)       # loads the type support, as rclpy does
+        with node.handle:
+            self.handle = _rclpy.Subscription(node.handle, msg_type, topic,
+                                              qos_profile.get_c_qos_profile())
+        self.msg_type = msg_type
+        self.callback = callback
+        self.limit = int(limit)
+        self.topic_name = self.handle.get_topic_name()
+
+    def poll(self):
+        """Hand what the reader holds now to the callback; returns how many samples."""
+        taken = 0
+        while taken < self.limit:
+            with self.handle:
+                sample = self.handle.take_message(self.msg_type, True)
+            if sample is None:
+                break
+            taken += 1
+            self.callback(sample[0])
+        return taken
+
+    def destroy(self):
+        self.handle.destroy_when_not_in_use()
+
+
 class ControlNode(Node):
     """rclpy Node whose subscriptions, timers and services run under a :class:`CallbackGuard`
     (``self.guard``) and whose /clock subscriptions drop unrepresentable times (counted in
@@ -152,8 +197,27 @@ class ControlNode(Node):
         self.drops = None
         self.watch = None
         self.clock_rejected = 0
+        self.polled = []
         super().__init__(node_name, **kwargs)
         self.guard.attach(self.get_logger())
+
+    def create_polled_subscription(self, msg_type, topic, callback, qos_profile, raw=True,
+                                   limit=1000):
+        """A :class:`PolledSubscription` for ``callback`` (guarded); its samples are always
+        serialized (``raw`` must be True: the argument mirrors ``create_subscription``).
+        """
+        if not raw:
+            raise ValueError('a polled subscription hands out serialized samples: raw=True')
+        subscription = PolledSubscription(self, msg_type, topic, self.guard.wrap(topic, callback),
+                                          qos_profile, limit)
+        self.polled.append(subscription)
+        return subscription
+
+    def destroy_node(self):
+        for subscription in self.polled:
+            subscription.destroy()
+        self.polled = []
+        return super().destroy_node()
 
     def input_values(self, values):
         """``values`` with the input health: writer conflicts, dropped messages (needs

@@ -199,9 +199,12 @@ class TrajectoryNode(HoldSupervision, ControlNode):
         self.commanded = False
         watched = {}
         if not self.started or not self.lockstep:
-            self.state_sub = self.create_subscription(JointState, self.state_topic,
-                                                      self._on_state,
-                                                      qos.control(self.lockstep), raw=True)
+            # real time: the newest state (depth 1) is taken on each tick, without a wake-up
+            # of its own (node_base.PolledSubscription)
+            subscribe = (self.create_subscription if self.lockstep
+                         else self.create_polled_subscription)
+            self.state_sub = subscribe(JointState, self.state_topic, self._on_state,
+                                       qos.control(self.lockstep), raw=True)
             watched[self.state_topic] = 1
         if self.lockstep:
             self.create_subscription(Clock, '/clock', self._on_clock, qos.control(self.lockstep))
@@ -373,6 +376,7 @@ class TrajectoryNode(HoldSupervision, ControlNode):
         the one for each state's time among those it holds); the first tick covers now to
         that lead.
         """
+        self.state_sub.poll()
         if not self.started:
             return
         now = self.get_clock().now().nanoseconds
