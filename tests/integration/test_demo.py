@@ -30,10 +30,16 @@ def test_demo_over_ros2_control_records_the_controller_topics_and_the_markers(tm
     with AnyReader([out / 'bag']) as bag:
         counts = {c.topic: c.msgcount for c in bag.connections}
         types = {c.topic: c.msgtype for c in bag.connections}
+        durability = {c.topic: {q.durability.name for q in c.ext.offered_qos_profiles}
+                      for c in bag.connections}
         first = next(bag.messages([c for c in bag.connections
                                    if c.topic == '/joint_states']))
         names = list(bag.deserialize(first[2], first[0].msgtype).name)
     steps = report['steps']
+    # the lockstep control writers offer transient-local: a recorder whose reader matched
+    # late still gets every step (redelta_nodes.qos.CONTROL_WRITER)
+    assert durability['/effort_controller/commands'] == {'TRANSIENT_LOCAL'}
+    assert durability['/joint_states'] == {'TRANSIENT_LOCAL'}
     assert counts['/effort_controller/commands'] >= steps
     assert types['/effort_controller/commands'] == 'std_msgs/msg/Float64MultiArray'
     assert counts['/joint_states'] >= steps and names == joints
