@@ -11,11 +11,8 @@ import sys
 
 import numpy as np
 
+from .linalg3 import RANK_TOLERANCE
 from .qp_solvers import power_of_two_scaled
-
-# Scale-free rank test of the 3x3 SPD matrix M = J^T D J: det(M) / (M_00 M_11 M_22) lies in
-# (0, 1] (Hadamard's inequality) and tends to 0 as the active arms stop spanning 3-D.
-RANK_TOLERANCE = 1e-12
 
 
 def adjugate(gram):

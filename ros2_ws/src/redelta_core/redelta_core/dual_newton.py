@@ -32,6 +32,7 @@ from math import frexp, isfinite, ldexp
 
 from numba import njit
 
+from .linalg3 import RANK_TOLERANCE
 from .point_kernels import OK, ldl_solve3
 
 NOT_CONVERGED = 1
@@ -42,9 +43,6 @@ RESIDUAL = 1e-13
 # a full step that keeps every torque on its side ends the iteration when it also leaves
 # |J^T tau - W| below this, relative to 1 + max |W| (rounding times the condition of J)
 EXACT_RESIDUAL = 1e-9
-# the exact step needs J_F^T D_F J_F of rank 3: det / (a00 a11 a22) above this (the
-# scale-free test of redelta_core.closed_form)
-RANK_TOLERANCE = 1e-12
 MAX_HALVINGS = 30
 ARMIJO = 1e-4
 # J_F^T D_F J_F + damping J^T D J, tried in this order until the line search finds ascent:
@@ -119,7 +117,9 @@ def _same_sides(side, other):
 
 @njit(cache=True, nogil=True)
 def _full_rank(a00, a01, a02, a11, a12, a22):
-    """The scale-free rank test of a symmetric positive semi-definite 3 x 3 matrix."""
+    """The scale-free rank test of a symmetric positive semi-definite 3 x 3 matrix
+    (linalg3.RANK_TOLERANCE): the exact Newton step needs J_F^T D_F J_F of rank 3.
+    """
     det = (a00 * (a11 * a22 - a12 * a12) - a01 * (a01 * a22 - a02 * a12)
            + a02 * (a01 * a12 - a02 * a11))
     return det > RANK_TOLERANCE * a00 * a11 * a22
