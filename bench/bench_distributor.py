@@ -12,7 +12,11 @@ kinematics node provides it).  Cases:
   qp_overload QP with W x 4: part of the samples exceed the torque box (best effort)
   qp_with_ik  as qp but solve(p, W) computes J(p) itself (adds robot.jacobian)
 The qp cases use the default QP solver, dual_newton (Newton's method on the 3-D dual,
-compiled and warm-started, with DAQP where it does not converge); each *_daqp case repeats
+compiled and warm-started, with DAQP where it does not converge), and the compiled route:
+the closed form and the dual Newton with the checks between them in one compiled call
+(redelta_core.distribution_kernel); qp_python_route and qp_preload_python_route repeat qp
+and qp_preload with that route off (the same steps in Python around the kernels, as before
+it existed), side by side.  Each *_daqp case repeats
 the case with DAQP alone (exact active set) and each *_osqp with OSQP (warm-started ADMM),
 side by side.  ``routes`` counts which route answered each solve.
 solve_time is the wall time measured by the distributor (time.perf_counter) per call.
@@ -48,7 +52,7 @@ def _trajectory(robot, count):
     return pos, robot.task_wrench(pos, vel, acc), robot.jacobian(pos)
 
 
-def _run_case(robot, pos, wrench, jac, use_jacobian=True, **kwargs):
+def _run_case(robot, pos, wrench, jac, use_jacobian=True, compiled_route=True, **kwargs):
     """REPEATS runs of the same 10^4 solves (fresh distributor each); the figures are the
     medians over the runs (a shared 2-core machine: one run's p99 can catch another
     process), the per-run p99 is kept as well."""
@@ -56,6 +60,7 @@ def _run_case(robot, pos, wrench, jac, use_jacobian=True, **kwargs):
     runs = []
     for _ in range(REPEATS):
         dist = TorqueDistributor(robot, **kwargs)
+        dist.compiled_route = compiled_route
         for k in range(WARMUP):
             dist.solve(pos[k], wrench[k], jacobian=jac[k])
         dist.reset()
@@ -101,6 +106,10 @@ def run(output_dir):
             'qp_preload': _run_case(robot, pos, wrench, jac, method='qp', preload=preload),
             'qp_overload': _run_case(robot, pos, 4.0 * wrench, jac, method='qp'),
             'qp_with_ik': _run_case(robot, pos, wrench, jac, use_jacobian=False, method='qp'),
+            'qp_python_route': _run_case(robot, pos, wrench, jac, compiled_route=False,
+                                         method='qp'),
+            'qp_preload_python_route': _run_case(robot, pos, wrench, jac, compiled_route=False,
+                                                 method='qp', preload=preload),
             'qp_daqp': _run_case(robot, pos, wrench, jac, method='qp', qp_solver='daqp'),
             'qp_preload_daqp': _run_case(robot, pos, wrench, jac, method='qp', preload=preload,
                                          qp_solver='daqp'),
@@ -129,6 +138,9 @@ def run(output_dir):
     results['qp_p99_us_worst_case_daqp'] = max(
         cases[c]['p99_us'] for cases in results['cases'].values()
         for c in ('qp_daqp', 'qp_preload_daqp', 'qp_overload_daqp'))
+    results['qp_p99_us_worst_case_python_route'] = max(
+        cases[c]['p99_us'] for cases in results['cases'].values()
+        for c in ('qp_python_route', 'qp_preload_python_route'))
     results['qp_p99_us_worst_case_osqp'] = max(
         cases[c]['p99_us'] for cases in results['cases'].values()
         for c in ('qp_osqp', 'qp_preload_osqp', 'qp_overload_osqp'))

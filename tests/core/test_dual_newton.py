@@ -99,7 +99,7 @@ def test_a_warm_started_sequence_takes_one_step_and_stays_exact():
         np.testing.assert_allclose(tau, expected, rtol=0, atol=1e-9)
         scaled_j, scaled_w = power_of_two_scaled(J, W)
         exponent = np.frexp(np.max(np.abs(J)))[1]
-        warm = np.ldexp(solver._multipliers, exponent)
+        warm = np.ldexp(solver.multipliers, exponent)
         one_step += solve_box_qp(scaled_j, scaled_w, 1.0 / h, lb, ub, warm, True,
                                  np.empty(robot.n), 1) == OK
     assert one_step >= 150, one_step

@@ -284,6 +284,36 @@ def test_estimator_and_controller_match_the_batch_route(robot):
         np.testing.assert_allclose(wrench, a + mass @ accel, rtol=1e-12, atol=1e-10)
 
 
+def test_the_compiled_estimate_answers_a_loop_and_matches_the_batch_route(robot):
+    """Along a slowly moving path every estimate after the first is the one compiled call
+    (FK, J and M(p), v); p against the points the angles came from, v, J and M against the
+    batch rows; a jump it cannot follow goes back to the step-by-step route."""
+    points, velocities = motion(robot, seed=18)[:2]
+    estimator = StateEstimator(robot)
+    path = points[0] + np.linspace(0.0, 1.0, 40)[:, None] * 0.02 * (points[1] - points[0])
+    for k, (p, v) in enumerate(zip(path, velocities)):
+        q = robot.inverse_kinematics(p[None, :])[0]
+        qdot = robot.jacobian(p[None, :])[0] @ v
+        if k:
+            state = estimator._compiled_estimate(q, qdot)
+            assert state is not None
+        else:
+            state = estimator.estimate(q, qdot)
+        np.testing.assert_allclose(state.position, p, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(state.velocity, v, rtol=1e-9, atol=1e-11)
+        assert_row(state.jacobian, robot.jacobian(p[None, :])[0], 'jacobian')
+        assert_row(state.mass, robot.mass_matrix(p[None, :])[0], 'mass')
+        assert state.residual < 1e-12
+    # one Gauss-Newton iteration cannot reach 1e-12 m from 1 cm away: the full FK answers
+    single = StateEstimator(robot, max_iterations=1)
+    single.estimate(robot.inverse_kinematics(path[-1][None, :])[0], np.zeros(robot.n))
+    near = path[-1] + np.array([0.006, -0.005, 0.006])
+    q_near = robot.inverse_kinematics(near[None, :])[0]
+    assert single._compiled_estimate(q_near, np.zeros(robot.n)) is None
+    np.testing.assert_allclose(single.estimate(q_near, np.zeros(robot.n)).position, near,
+                               rtol=0, atol=1e-12)
+
+
 def test_closed_form_spd_solve_matches_numpy():
     rng = np.random.default_rng(15)
     for _ in range(500):

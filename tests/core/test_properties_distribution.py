@@ -251,8 +251,10 @@ def check_call(rob, dist, setup, data):
     assert np.isfinite(result.copper_loss)
     assert result.copper_loss == pytest.approx(rob.copper_loss(tau), rel=1e-12)
     achieved = jac.T @ tau
+    # rounding of a sum is relative to its terms |J_ij tau_i|, not to the sum (W = 0 gives
+    # a near-zero J^T tau of large terms)
     np.testing.assert_allclose(result.residual, achieved - W, rtol=1e-12,
-                               atol=1e-12 * np.max(np.abs(achieved)))
+                               atol=1e-12 * np.max(np.abs(jac).T @ np.abs(tau)))
     if status is OK:
         assert np.max(np.abs(achieved - W)) <= 1e-6 + 1e-10 * np.max(np.abs(W))
     if np.count_nonzero(working) < 3:

@@ -94,11 +94,35 @@ class StateEstimator:
         self.position, self.residual = fk.position, float(fk.rms_residual)
         return self.position
 
+    def _compiled_estimate(self, q, qdot):
+        """:meth:`estimate` as one kernel call (:func:`point_kernels.estimate_state`) from
+        the last position, or None where it does not converge or the state has no estimate
+        there (the step-by-step route then takes over, and raises as it does).
+        """
+        angles, rates = point_kernels.kernel_input(q), point_kernels.kernel_input(qdot)
+        n = self.robot.n
+        if angles.shape != (n,) or rates.shape != (n,):
+            return None
+        c = self.robot.constants
+        state, jacobian, mass = np.empty(7), np.empty((n, 3)), np.empty((3, 3))
+        status = point_kernels.estimate_state(
+            angles, rates, self._arms, c.point_geometry, c.point_inertia, c.gravity_components,
+            c.point_platform_mass, c.point_platform_force, self.position, self.tolerance,
+            self.max_iterations, state, jacobian, mass)
+        if status != point_kernels.OK:
+            return None
+        self.position, self.residual = state[:3], float(state[6])
+        return PlatformState(state[:3].copy(), state[3:6], jacobian, self.residual, mass)
+
     def estimate(self, q, qdot):
         """:class:`PlatformState` from q (n,) rad and qdot (n,) rad/s, with J and M(p) from
         one evaluation of the arms at the estimated p (the controller and the distributor
         need both).
         """
+        if self.position is not None:
+            state = self._compiled_estimate(q, qdot)
+            if state is not None:
+                return state
         p = self.forward_kinematics(q)
         jac, mass = self.robot.jacobian_and_mass(p)
         rates = point_kernels.kernel_array(qdot)
@@ -124,11 +148,14 @@ class TaskSpaceController:
         """Task wrench (3,) N for the estimated ``state`` and the reference (M(p) from the
         state when it has it).
         """
-        error = reference_position - state.position
-        rate_error = reference_velocity - state.velocity
-        accel = self.kp * error + self.kd * rate_error
         mass = state.mass if state.mass is not None else self.robot.mass_matrix(state.position)
-        return feedforward + mass @ accel
+        kernel_input = point_kernels.kernel_input
+        wrench = np.empty(3)
+        point_kernels.task_wrench(
+            kernel_input(reference_position), kernel_input(reference_velocity),
+            kernel_input(feedforward), kernel_input(state.position),
+            kernel_input(state.velocity), kernel_input(mass), self.kp, self.kd, wrench)
+        return wrench
 
 
 class ActuatorFailureDetector:

@@ -25,7 +25,10 @@ are solved in closed form by the weighted minimum-norm solution
 tau* = D J (J^T D J)^-1 W with D = H^-1 (disabled actuators: D_ii = 0).  If tau* satisfies every
 bound it *is* the QP optimum, so a QP solver (:mod:`.qp_solvers`: by default Newton's method
 on the 3-D dual, exact, with DAQP's exact active set where it does not converge; DAQP or
-OSQP alone as the alternatives) is called only when some bound is active.
+OSQP alone as the alternatives) is called only when some bound is active.  The closed form
+and the dual Newton, with the checks between them, run as one compiled call
+(:mod:`.distribution_kernel`); whatever that call does not realise exactly goes the general
+route below, in Python.
 
 Best effort: when W cannot be realised inside the box the result is lexicographic: first the
 torques inside the box that minimise |J^T tau - W|^2 (the force achieved, F* = J^T tau, is
@@ -45,10 +48,8 @@ always finite and inside [torque_min, torque_max] (disabled actuators exactly 0)
 :class:`DistributionStatus` says what happened.
 """
 
-import enum
 import math
 import time
-from dataclasses import dataclass
 
 from typing import TYPE_CHECKING, Iterable, Optional, Union
 
@@ -56,8 +57,11 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .errors import UnreachableError
+from . import distribution_kernel
 from .closed_form import weighted_min_norm
-from .qp_solvers import INFEASIBLE, SOLVERS, make_solver
+from .distribution_result import DistributionResult, DistributionStatus, weighting_diagonal
+from .point_kernels import kernel_input
+from .qp_solvers import DUAL_NEWTON_ITERATIONS, INFEASIBLE, SOLVERS, make_solver
 
 if TYPE_CHECKING:
     from .robot import Robot
@@ -76,6 +80,11 @@ def _tolerance(wrench):
     return _RESIDUAL_TOLERANCE + _RESIDUAL_RELATIVE * float(np.max(np.abs(wrench)))
 
 
+def _float_array(value, shape):
+    """Whether ``value`` is a real floating-point numpy array of ``shape``."""
+    return isinstance(value, np.ndarray) and value.shape == shape and value.dtype.kind == 'f'
+
+
 def _real_array(value):
     """``value`` as a float array; TypeError for complex values (numpy would silently drop the
     imaginary part) and whatever numpy raises for non-numeric ones.
@@ -84,53 +93,6 @@ def _real_array(value):
     if np.iscomplexobj(array):
         raise TypeError('complex values')
     return np.asarray(array, dtype=float)
-
-
-class DistributionStatus(enum.Enum):
-    """Outcome of one :meth:`TorqueDistributor.solve` call (``.value`` is a short string)."""
-
-    OK = 'ok'                          # J^T tau = W within 1e-6 N + 1e-10 |W|, bounds kept
-    SATURATED = 'saturated'            # W not realisable inside the bounds: best effort
-    INFEASIBLE = 'infeasible'          # < 3 independent working arms or conflicting bounds
-    INVALID_INPUT = 'invalid_input'    # non-finite / malformed p, W or J: tau = 0
-
-
-@dataclass
-class DistributionResult:
-    """Result of :meth:`TorqueDistributor.solve`.
-
-    tau: (n,) N m, finite, inside [torque_min, torque_max], disabled actuators exactly 0.
-    status: :class:`DistributionStatus`.  residual: (3,) N, J^T tau - W (NaN for invalid input).
-    solve_time: s, wall time of the call (time.perf_counter).  copper_loss: W,
-    sum R_i (tau_i / k_i)^2.  message: '' when OK, else the reason.
-    solver: which route produced tau: 'pinv', 'closed_form', the QP solver that answered
-    ('dual_newton', 'daqp' or 'osqp'), 'best_effort', 'fallback' or 'none' (invalid input).
-    """
-
-    tau: np.ndarray
-    status: DistributionStatus
-    residual: np.ndarray
-    solve_time: float
-    copper_loss: float
-    message: str = ''
-    solver: str = 'closed_form'
-
-
-def weighting_diagonal(robot, weighting):
-    """Diagonal h (n,) of H for ``weighting`` 'energy' (R_i / k_i^2, W / (N m)^2),
-    'capacity' (1 / tau_max_i^2) or an explicit positive array (n,).
-    """
-    if isinstance(weighting, str):
-        if weighting == 'energy':
-            return np.asarray(robot.winding_resistance / robot.torque_constant**2, dtype=float)
-        if weighting == 'capacity':
-            return 1.0 / np.asarray(robot.torque_max, dtype=float)**2
-        raise ValueError(f"weighting: expected 'energy', 'capacity' or an array of {robot.n} "
-                         f'positive weights, got {weighting!r}')
-    h = np.asarray(weighting, dtype=float)
-    if h.shape != (robot.n,) or not np.all(np.isfinite(h)) or np.any(h <= 0.0):
-        raise ValueError(f'weighting: expected {robot.n} finite positive weights, got {h!r}')
-    return h.copy()
 
 
 class TorqueDistributor:
@@ -184,10 +146,14 @@ class TorqueDistributor:
             raise ValueError(f"qp_solver: expected one of {list(SOLVERS)}, got {qp_solver!r}")
         self.qp_solver = qp_solver
         self._solver = make_solver(qp_solver, n, np.ones(n))
+        self._no_multipliers = np.zeros(3)      # the compiled call's, when not dual_newton
 
         #: Use the exact closed form when no bound is active (True); False sends every qp
         #: solve through the QP solver (for tests and benchmarks of the solver itself).
         self.fast_path = True
+        #: Try the compiled route (:mod:`.distribution_kernel`) first (True); False takes the
+        #: Python route for every call (for tests and benchmarks of the route itself).
+        self.compiled_route = True
         self._active = np.ones(n, dtype=bool)
         self.method: Optional[str] = None
         self.set_method(method)
@@ -268,6 +234,14 @@ class TorqueDistributor:
         kinematics).  Returns a :class:`DistributionResult`; never raises for bad numbers.
         """
         start = time.perf_counter()
+        compiled = self.method == 'qp' and self.fast_path and self.compiled_route
+        # float arrays of the right shapes go to the compiled route as they are; anything
+        # else is validated first (the messages of bad input are the general route's)
+        if compiled and _float_array(W, (3,)) and _float_array(jacobian, (self.n, 3)):
+            result = self._solve_compiled(jacobian, W, start)
+            if result is not None:
+                return result
+            compiled = False                # tried: the general route takes it
         J, wrench, problem = self._validate(p, W, jacobian)
         if problem is not None:
             tau = np.zeros(self.n)
@@ -275,6 +249,10 @@ class TorqueDistributor:
             return DistributionResult(tau, DistributionStatus.INVALID_INPUT,
                                       np.full(3, np.nan), time.perf_counter() - start, 0.0,
                                       problem, 'none')
+        if compiled:
+            result = self._solve_compiled(J, wrench, start)
+            if result is not None:
+                return result
         if self.method == 'pinv':
             tau, status, message, solver = self._solve_pinv(J, wrench)
         else:
@@ -283,6 +261,33 @@ class TorqueDistributor:
         self._tau_prev = tau
         return DistributionResult(tau, status, residual, time.perf_counter() - start,
                                   float(self._copper @ (tau * tau)), message, solver)
+
+    def _solve_compiled(self, jacobian, W, start):
+        """A qp call in one compiled call (:mod:`.distribution_kernel`) for float arrays
+        J (n, 3) and W (3,): the result when there is no rate/preload conflict and the closed
+        form or the dual Newton realises W; None for everything else, which the general
+        route then handles (validation and its messages, DAQP or OSQP, the best effort).
+        """
+        lb, ub, clash = self._bounds()
+        if clash is not None:
+            return None
+        J, wrench = kernel_input(jacobian), kernel_input(W)
+        tau, out = np.empty(self.n), np.empty(4)
+        newton = self.qp_solver == 'dual_newton'
+        solver = self._solver
+        route = distribution_kernel.distribute(
+            J, wrench, self._d_qp, solver.d if newton else self._d_qp, kernel_input(lb),
+            kernel_input(ub), self._torque_reach, self._copper, newton,
+            solver.multipliers if newton else self._no_multipliers,
+            solver.warm if newton else False, DUAL_NEWTON_ITERATIONS, tau, out)
+        if route == distribution_kernel.GENERAL:
+            return None
+        if route == distribution_kernel.DUAL_NEWTON:
+            solver.answered()
+        self._tau_prev = tau
+        return DistributionResult(
+            tau, DistributionStatus.OK, out[:3], time.perf_counter() - start, float(out[3]),
+            '', 'closed_form' if route == distribution_kernel.CLOSED_FORM else solver.name)
 
     def _validate(self, p, W, jacobian):
         """(J, W, None) or (None, None, reason) for malformed or non-finite input."""

@@ -1,8 +1,9 @@
 # Copyright 2026 The redelta authors
 # SPDX-License-Identifier: Apache-2.0
 """Compile the kernels (the single-point model, :mod:`redelta_core.point_kernels`, and the
-distribution's dual Newton, :mod:`redelta_core.dual_newton`) ahead of their first use, for
-the argument types of their real callers, into numba's on-disk cache.
+distribution's, :mod:`redelta_core.distribution_kernel` and :mod:`redelta_core.dual_newton`)
+ahead of their first use, for the argument types of their real callers, into numba's
+on-disk cache.
 
     python -m redelta_core.kernel_cache ROBOT.yaml
 
@@ -20,7 +21,8 @@ def warm_up(robot) -> None:
     """Run every path that calls a kernel once, at a reachable point on the workspace's
     axis.
     """
-    from .control import StateEstimator
+    from .control import StateEstimator, TaskSpaceController
+    from .distribution import TorqueDistributor
     from .qp_solvers import DualNewtonSolver
     from .simulation import Friction, PlantSimulator, applied_torque
 
@@ -47,6 +49,12 @@ def warm_up(robot) -> None:
     for _ in range(2):                  # cold, then warm-started
         solver.solve(jacobian, robot.gravity_wrench(point), robot.torque_min,
                      robot.torque_max)
+    state = estimator.estimate(measured.position, measured.velocity)
+    wrench = TaskSpaceController(robot, 1.0, 1.0).wrench(state, point, velocity,
+                                                         robot.gravity_wrench(point))
+    distributor = TorqueDistributor(robot)
+    for scale in (1.0, 1e3):            # the compiled route, then the general one
+        distributor.solve(point, wrench * scale, state.jacobian)
 
 
 def main(argv=None) -> int:

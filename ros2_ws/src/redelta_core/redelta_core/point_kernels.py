@@ -16,7 +16,8 @@ sin a_i, r_p - r_b, l1^2 - l2^2, 1 / (2 l1), l1) and ``inertia`` (n, 3) rows (I_
 gravity arm mass); every other array argument goes through :func:`kernel_array`.  Kernels
 write into the output arrays they are given and return an int
 status: -1 success, i >= 0 the first arm that cannot reach the point, -2 a mass matrix that
-is not positive definite (a singular or non-finite state).
+is not positive definite (a singular or non-finite state), -3 an iteration that did not
+converge.
 
 Compiled on first use and cached next to this file (``cache=True``): the first process
 after an install compiles for a few seconds, later ones load the machine code.
@@ -29,6 +30,7 @@ from numba import njit
 
 OK = -1
 NOT_POSITIVE_DEFINITE = -2
+NOT_CONVERGED = -3
 
 
 def kernel_array(values):
@@ -38,6 +40,16 @@ def kernel_array(values):
     sample).
     """
     return np.array(values, dtype=float)
+
+
+def kernel_input(values):
+    """``values`` itself when it already is a writable, C-contiguous float64 array (a kernel
+    that only reads it can take it as it is), else :func:`kernel_array` of it.
+    """
+    if (type(values) is np.ndarray and values.dtype == np.float64
+            and values.flags.c_contiguous and values.flags.writeable):
+        return values
+    return kernel_array(values)
 
 
 @njit(cache=True, nogil=True)
@@ -165,6 +177,30 @@ def point_terms(point, velocity, angles, closure, geometry, inertia, gravity, pl
     terms[5] += platform_mass
     for k in range(3):
         terms[6 + k] -= platform_force[k]
+
+
+@njit(cache=True, nogil=True)
+def jacobian_and_mass(point, geometry, inertia, gravity, platform_mass, platform_force,
+                      jacobian, mass):
+    """J (n, 3) rad/m into ``jacobian`` and M(p) (3, 3) kg into ``mass`` at ONE point (3,)
+    m, from one evaluation of the arms (:func:`point_terms` at rest, the angles from
+    math.atan2).  Returns OK or the first arm that cannot reach the point.
+    """
+    n = geometry.shape[0]
+    closure, atan2_args = np.empty((n, 2)), np.empty((2, 2 * n))
+    arm = arm_closures(point, geometry, closure, atan2_args)
+    if arm != OK:
+        return arm
+    angles = np.empty(2 * n)
+    for k in range(2 * n):
+        angles[k] = atan2(atan2_args[0, k], atan2_args[1, k])
+    terms = np.empty(9)
+    point_terms(point, np.zeros(3), angles, closure, geometry, inertia, gravity, platform_mass,
+                platform_force, np.empty(n), jacobian, np.empty((n, 2)), terms)
+    mass[0, 0], mass[0, 1], mass[0, 2] = terms[0], terms[1], terms[2]
+    mass[1, 0], mass[1, 1], mass[1, 2] = terms[1], terms[3], terms[4]
+    mass[2, 0], mass[2, 1], mass[2, 2] = terms[2], terms[4], terms[5]
+    return OK
 
 
 @njit(cache=True, nogil=True)
@@ -301,6 +337,49 @@ def gauss_newton_fk(q, arms, start, tolerance, max_iterations, out):
             out[0], out[1], out[2], out[3] = x, y, z, sqrt(squares / n)
             return True
     return False
+
+
+@njit(cache=True, nogil=True)
+def estimate_state(q, qdot, arms, geometry, inertia, gravity, platform_mass, platform_force,
+                   start, tolerance, max_iterations, state, jacobian, mass):
+    """The control loop's state estimate in one call: :func:`gauss_newton_fk` from ``start``
+    (3,) m, :func:`jacobian_and_mass` there and :func:`least_squares_velocity`.  q, qdot
+    (n,) rad, rad/s.  On OK ``state`` (7,) gets (p (3) m, v (3) m/s, RMS loop-closure
+    residual m), ``jacobian`` (n, 3) and ``mass`` (3, 3) those at p.  Returns OK, NOT_CONVERGED
+    (the caller runs the full FK), an unreachable arm or NOT_POSITIVE_DEFINITE (J^T J
+    singular); only OK writes ``state``.
+    """
+    found = np.empty(4)
+    if not gauss_newton_fk(q, arms, start, tolerance, max_iterations, found):
+        return NOT_CONVERGED
+    status = jacobian_and_mass(found[:3], geometry, inertia, gravity, platform_mass,
+                               platform_force, jacobian, mass)
+    if status != OK:
+        return status
+    velocity = np.empty(3)
+    if not least_squares_velocity(jacobian, qdot, velocity):
+        return NOT_POSITIVE_DEFINITE
+    state[0], state[1], state[2] = found[0], found[1], found[2]
+    state[3], state[4], state[5] = velocity[0], velocity[1], velocity[2]
+    state[6] = found[3]
+    return OK
+
+
+@njit(cache=True, nogil=True)
+def task_wrench(reference_position, reference_velocity, feedforward, position, velocity, mass,
+                kp, kd, out):
+    """The task-space control law W = W_ff + M(p) (Kp (p_ref - p) + Kd (v_ref - v)) into
+    ``out`` (3,) N: positions m, velocities m/s, W_ff N (3,); mass (3, 3) kg; kp 1/s^2 and
+    kd 1/s (3,).
+    """
+    a0 = (kp[0] * (reference_position[0] - position[0])
+          + kd[0] * (reference_velocity[0] - velocity[0]))
+    a1 = (kp[1] * (reference_position[1] - position[1])
+          + kd[1] * (reference_velocity[1] - velocity[1]))
+    a2 = (kp[2] * (reference_position[2] - position[2])
+          + kd[2] * (reference_velocity[2] - velocity[2]))
+    for k in range(3):
+        out[k] = feedforward[k] + (mass[k, 0] * a0 + mass[k, 1] * a1 + mass[k, 2] * a2)
 
 
 @njit(cache=True, nogil=True)

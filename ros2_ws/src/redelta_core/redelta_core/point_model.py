@@ -20,7 +20,7 @@ from . import point_kernels
 from .errors import UnreachableError
 from .linalg3 import solve3
 from .model_constants import RobotParameters
-from .shapes import AT_REST, float_vector, optional_force
+from .shapes import float_vector, optional_force
 
 
 @dataclass(frozen=True)
@@ -128,8 +128,15 @@ class PointModelMixin(RobotParameters):
         evaluation of the arms: what the control loop needs at its estimated position, equal
         to :meth:`jacobian` and :meth:`mass_matrix` to rounding.  Raises UnreachableError.
         """
-        terms = self._point_terms(float_vector(point, 3, 'point', as_list=False), AT_REST)
-        return terms.jacobian, symmetric(terms.terms[:6])
+        point = point_kernels.kernel_array(float_vector(point, 3, 'point', as_list=False))
+        c = self.constants
+        jacobian, mass = np.empty((self.n, 3)), np.empty((3, 3))
+        arm = point_kernels.jacobian_and_mass(point, c.point_geometry, c.point_inertia,
+                                              c.gravity_components, c.point_platform_mass,
+                                              c.point_platform_force, jacobian, mass)
+        if arm != point_kernels.OK:
+            raise UnreachableError(arm, point, None, float(self.angles[arm]))
+        return jacobian, mass
 
     def point_dynamics(self, point: ArrayLike, velocity: ArrayLike) -> PointDynamics:
         """q, qdot, J, M(p) and h(p, v) at ONE platform state from one evaluation, as a

@@ -141,31 +141,40 @@ class DualNewtonSolver:
     def __init__(self, n, h):
         self.n = n
         self._fallback = DaqpSolver(n, h)
-        self._multipliers = np.zeros(3)     # lambda of the last solve, unscaled J and W
-        self._warm = False
+        #: the warm start: lambda (3,) of the last solve (unscaled J and W), and whether it
+        #: holds one; a compiled caller (redelta_core.distribution_kernel) passes both on
+        self.multipliers = np.zeros(3)
+        self.warm = False
         self._tau = np.empty(n)
         self.route = self.name
         self.set_weights(h)
 
     def set_weights(self, h):
-        self._d = 1.0 / np.array(h, dtype=float)
+        #: d = 1 / h (n,), the weights of the dual
+        self.d = 1.0 / np.array(h, dtype=float)
         self._fallback.set_weights(h)
-        self._warm = False
+        self.warm = False
 
     def reset(self):
         """Forget the warm start."""
-        self._warm = False
+        self.warm = False
+
+    def answered(self):
+        """Record that the dual Newton answered a main problem solved outside
+        :meth:`solve` (``multipliers`` updated by the caller).
+        """
+        self.warm = True
+        self.route = self.name
 
     def solve(self, J, wrench, lb, ub):
         kernel_array = point_kernels.kernel_array
         status = dual_newton.solve_scaled(
-            kernel_array(J), kernel_array(wrench), self._d, kernel_array(lb), kernel_array(ub),
-            self._multipliers, self._warm, self._tau, DUAL_NEWTON_ITERATIONS)
+            kernel_array(J), kernel_array(wrench), self.d, kernel_array(lb), kernel_array(ub),
+            self.multipliers, self.warm, self._tau, DUAL_NEWTON_ITERATIONS)
         if status == dual_newton.OK:
-            self._warm = True
-            self.route = self.name
+            self.answered()
             return self._tau.copy(), SOLVED
-        self._warm = False
+        self.warm = False
         self.route = self._fallback.name
         return self._fallback.solve(J, wrench, lb, ub)
 
