@@ -159,6 +159,20 @@ def test_safe_stop_engages_within_the_timeout_plus_one_tick(robot):
     assert stop.engaged and stop.count == 1
 
 
+def test_safe_stop_counts_the_start_up_hold_apart(robot):
+    """Ticks before any command engage the stop (the plant holds itself until the controller
+    answers): counted in ``count`` and in ``count_before_command``; a stop after commands
+    came only in ``count``."""
+    stop = SafeStop(robot, 0.02)
+    command = np.ones(robot.n)
+    assert stop.select(0.0, P0, np.zeros(3))[1] == 'engaged'
+    assert stop.count == stop.count_before_command == 1
+    stop.accept(command, 0.005)
+    assert stop.select(0.006, P0, np.zeros(3))[1] == 'released'
+    assert stop.select(0.030, P0, np.zeros(3))[1] == 'engaged'   # 25 ms old: stale
+    assert stop.count == 2 and stop.count_before_command == 1
+
+
 def test_safe_stop_holds_a_model_error_with_its_spring(robot):
     """The plant carries 0.5 kg that the stop's model does not know: with damping alone the
     platform sinks at F / (M d) for ever; with the position hold it settles where the spring

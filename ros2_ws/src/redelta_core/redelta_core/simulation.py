@@ -256,6 +256,7 @@ class SafeStop:
         self.engaged = False
         self.engaged_at = None         # steady time the stop engaged, s
         self.count = 0                 # how often the stop engaged
+        self.count_before_command = 0  # ... of which before any command came (start-up hold)
         self.hold_position = None
         self.last_age = None           # age (s) of the newest command when the stop engaged
         self.ticks_since_fresh = 0     # ticks since the last one that applied a fresh command
@@ -285,6 +286,8 @@ class SafeStop:
             self.engaged = True
             self.engaged_at = now
             self.count += 1
+            if self.received is None:
+                self.count_before_command += 1
             self.last_age = None if self.received is None else now - self.received
             self.last_ticks = self.ticks_since_fresh
             event = 'engaged'

@@ -188,7 +188,8 @@ class DistributorNode(ControlNode):
         self.create_subscription(WrenchStamped, 'wrench_feedforward', self._on_wrench,
                                  qos.stream(self.lockstep), raw=True)
         self.solve_times = np.zeros(WINDOW)
-        self.compute_times = np.zeros(WINDOW)
+        self.compute_times = np.zeros(WINDOW)      # s, state in to command out, publish included
+        self.publish_times = np.zeros(WINDOW)      # s, of which the command's publish
         self.steps = 0
         self.status_counts = {s.value: 0 for s in DistributionStatus}
         self.last_result = None
@@ -430,10 +431,13 @@ class DistributorNode(ControlNode):
         self.last_stamp = ns
         self.command = self.encode_command(ns, tau)
         self.command_sent = self._subscribers_ready()
+        published = time.perf_counter()
         if self.command_sent:
             self.pub.publish(self.command)
         self.last_command = (ns, tau)
-        self.compute_times[(self.steps - 1) % WINDOW] = time.perf_counter() - started
+        done = time.perf_counter()
+        self.compute_times[(self.steps - 1) % WINDOW] = done - started
+        self.publish_times[(self.steps - 1) % WINDOW] = done - published
         if result.status in (DistributionStatus.INFEASIBLE, DistributionStatus.INVALID_INPUT):
             self.log('distribution', f'distribution {result.status.value}: {result.message}')
         return True
@@ -460,6 +464,8 @@ class DistributorNode(ControlNode):
             'solve_time_p50_us': f'{np.percentile(times, 50):.1f}' if k else 'nan',
             'solve_time_p99_us': f'{np.percentile(times, 99):.1f}' if k else 'nan',
             'compute_time_p50_us': f'{np.percentile(self.compute_times[:k], 50) * 1e6:.1f}'
+            if k else 'nan',
+            'publish_time_p50_us': f'{np.percentile(self.publish_times[:k], 50) * 1e6:.1f}'
             if k else 'nan',
             'saturated_steps': self.status_counts['saturated'],
             'infeasible_steps': self.status_counts['infeasible'],

@@ -185,6 +185,7 @@ class PlantNode(ControlNode):
         # statistics
         self.step_walls = np.zeros(WINDOW)
         self.step_computes = np.zeros(WINDOW)
+        self.publish_times = np.zeros(WINDOW)   # s, the publishes of a step's state
         self.latencies = np.zeros(WINDOW)
         self.latency_count = 0
         self.latency_max = 0.0
@@ -345,6 +346,7 @@ class PlantNode(ControlNode):
         stamp = split_stamp(stamp_ns)
         meas = self.sim.measure()
         state = self.encode_state(stamp_ns, meas.position, meas.velocity, meas.effort)
+        pose = self.pose_layout.encode((*stamp, *self.sim.position.tolist()))
         self.published_wall = time.perf_counter()
         if not self.lockstep:
             self.published_at[self.sim.steps % PUBLISHED_KEPT] = (
@@ -356,7 +358,8 @@ class PlantNode(ControlNode):
                 resend or self.sim.steps % self.params['clock_period_steps'] == 0):
             ns_to_stamp(ns, self.clock_msg.clock)
             self.clock_pub.publish(self.clock_msg)
-        self.pose_pub.publish(self.pose_layout.encode((*stamp, *self.sim.position.tolist())))
+        self.pose_pub.publish(pose)
+        self.publish_times[self.sim.steps % WINDOW] = time.perf_counter() - self.published_wall
 
     def _ready(self):
         return (self.state_pub.get_subscription_count() >= self.params['wait_for_subscribers']
@@ -437,7 +440,8 @@ class PlantNode(ControlNode):
                   'missed_deadlines': self.missed_deadlines, 'time_slips': self.time_slips,
                   'rejected_commands': self.rejected_commands,
                   'max_applied_ratio': f'{self.max_applied_ratio:.6f}',
-                  'safe_stop': self.safe.engaged, 'safe_stop_count': self.safe.count}
+                  'safe_stop': self.safe.engaged, 'safe_stop_count': self.safe.count,
+                  'safe_stops_before_first_command': self.safe.count_before_command}
         if self.safe.last_ticks is not None:
             values['last_safe_stop_ticks'] = self.safe.last_ticks
             if self.safe.last_age is not None:
@@ -454,6 +458,9 @@ class PlantNode(ControlNode):
             values['step_wall_p99_us'] = f'{np.percentile(walls, 99):.1f}'
             computes = self.step_computes[:k] * 1e6
             values['step_compute_p50_us'] = f'{np.percentile(computes, 50):.1f}'
+        if steps:
+            published = self.publish_times[:min(steps, WINDOW)] * 1e6
+            values['step_publish_p50_us'] = f'{np.percentile(published, 50):.1f}'
         if self.latency_count:
             lat = self.latencies[:min(self.latency_count, WINDOW)] * 1e6
             values['command_latency_p50_us'] = f'{np.percentile(lat, 50):.1f}'
