@@ -2,15 +2,17 @@
 baseline (one process per node).  Lockstep at 1 kHz: the real-time factor of the default
 configuration (layout DEFAULT_LAYOUT, the demo's recording monitor) and of the baseline,
 REPEATS times each, interleaved (median, min, max), then each other layout and tuning once.
-Real time at 500 Hz, 1 kHz and 2 kHz, default and baseline interleaved, REAL_TIME_SECONDS
-each (LONG_REAL_TIME_SECONDS with --long): the state-to-command latency (the plant's
-joint_states publish to its receipt of the command stamped with that state's stamp), the
-fraction of states answered before the plant's next step, safe stops and how late the
+Real time at 500 Hz, 1 kHz (REAL_TIME_REPEATS times, the run of median p99 reported) and
+2 kHz, default and baseline interleaved, REAL_TIME_SECONDS each (LONG_REAL_TIME_SECONDS with
+--long): the state-to-command latency (the plant's joint_states publish to its receipt of
+the command stamped with that state's stamp), the fraction of states answered before the
+plant's next step, safe stops (of which the hold before the first command) and how late the
 plant's ticks came; then 1 kHz under SCHED_FIFO where this machine permits it, and in one
 process.  Nodes are the installed executables (redelta_nodes/container for a shared process)
 plus the recording monitor of redelta_bringup.chain in this process, with the CPU time of
 every process per simulated step."""
 
+import os
 import tempfile
 import time
 from pathlib import Path
@@ -26,6 +28,10 @@ CYCLES = 2
 BASELINE_LAYOUT = 'processes'
 REPEATS = 3
 REAL_TIME_SECONDS = 20.0
+# 1 kHz real time, default and baseline interleaved: the figures are those of the run with
+# the median p99 latency (the host's load changes them by a factor of about three within an
+# hour), each run's in real_time_1000hz_repeats
+REAL_TIME_REPEATS = 3
 LONG_REAL_TIME_SECONDS = 60.0
 RATES = (1000.0, 500.0, 2000.0)
 FIFO_PRIORITY = 50
@@ -48,12 +54,16 @@ LOCKSTEP_VARIANTS = {
     'clock_10_lookahead_20': (DEFAULT_LAYOUT, {'plant': {'clock_period_steps': 10},
                                                'trajectory': {'lookahead': 20}}, RECORDED),
     'clock_every_step': (DEFAULT_LAYOUT, {'plant': {'clock_period_steps': 1}}, RECORDED),
+    # Fast DDS's asynchronous publication (a writer thread sends; publish() only queues)
+    'async_publication': (DEFAULT_LAYOUT, {}, RECORDED),
     'single_threaded_executor': (DEFAULT_LAYOUT,
                                  {node: dict(_CLASSIC) for node in
                                   ('plant', 'distributor', 'kinematics', 'trajectory')},
                                  RECORDED),
 }
 REPEATED = ('default', 'baseline')
+# label -> what a variant adds to the environment of the chain's processes
+LOCKSTEP_ENV = {'async_publication': {'RMW_FASTRTPS_PUBLICATION_MODE': 'ASYNCHRONOUS'}}
 
 
 def _num(values, key):
@@ -95,6 +105,24 @@ def _lockstep_figures(run, layout, extra, record, steps):
         'max_tracking_error_mm': float(np.nanmax(error) * 1e3) if observed else None,
         'commands': run.command[:steps].copy() if 'command' in record else None,
     }
+
+
+def _median_run(runs):
+    """The run whose p99 state-to-command latency is the median (a run without a latency
+    figure counts as the worst), with the count of runs it was chosen from."""
+    def p99(figures):
+        value = figures['latency_state_to_command_p99_us']
+        return float('inf') if value is None else value
+    ranked = sorted(runs, key=p99)
+    return dict(ranked[(len(ranked) - 1) // 2], median_of_runs=len(runs))
+
+
+def _repeat_summary(runs):
+    """Each run's headline figures, in the order they ran."""
+    keys = ('latency_state_to_command_p50_us', 'latency_state_to_command_p99_us',
+            'latency_state_to_command_max_us', 'safe_stops', 'safe_stops_before_first_command',
+            'answered_before_next_step_fraction')
+    return {key: [r[key] for r in runs] for key in keys}
 
 
 def _real_time_figures(run, wall_s, seconds):
@@ -147,11 +175,14 @@ def run(output_dir, long=False):
         layout, extra, record = LOCKSTEP_VARIANTS[label]
         specs = chain_specs(config, str(robot_path), str(task_path), CYCLES, start=plan.start,
                             max_steps=steps, extra=extra)
-        lock = ChainRun(specs, robot.n, steps, logs / f'lockstep_{label}_{repeat}',
+        env = {**os.environ, **LOCKSTEP_ENV[label]} if label in LOCKSTEP_ENV else None
+        lock = ChainRun(specs, robot.n, steps, logs / f'lockstep_{label}_{repeat}', env=env,
                         joint_names=robot.joint_names, layout=layout,
                         executor=extra.get('plant', {}).get('executor', 'events'),
                         record=record).run(timeout=600.0)
         figures = _lockstep_figures(lock, layout, extra, record, steps)
+        if label in LOCKSTEP_ENV:
+            figures['environment'] = LOCKSTEP_ENV[label]
         if label in REPEATED:
             lockstep.setdefault(f'{label}_runs', []).append(figures)
         else:
@@ -189,8 +220,16 @@ def run(output_dir, long=False):
         return _real_time_figures(rt, time.monotonic() - started, seconds)
 
     for rate in RATES:
-        result[f'real_time_{rate:g}hz'] = real_time(rate, DEFAULT_LAYOUT, 'default')
-        baseline[f'real_time_{rate:g}hz'] = real_time(rate, BASELINE_LAYOUT, 'baseline')
+        repeats = REAL_TIME_REPEATS if rate == 1000.0 else 1
+        runs = {'default': [], 'baseline': []}
+        for repeat in range(repeats):
+            runs['default'].append(real_time(rate, DEFAULT_LAYOUT, f'default_{repeat}'))
+            runs['baseline'].append(real_time(rate, BASELINE_LAYOUT, f'baseline_{repeat}'))
+        key = f'real_time_{rate:g}hz'
+        result[key], baseline[key] = _median_run(runs['default']), _median_run(runs['baseline'])
+        if repeats > 1:
+            result[f'{key}_repeats'] = _repeat_summary(runs['default'])
+            baseline[f'{key}_repeats'] = _repeat_summary(runs['baseline'])
     result['baseline'] = baseline
     permitted = fifo_permitted()
     result['scheduling'] = {'sched_fifo_permitted': permitted, 'priority': FIFO_PRIORITY}
