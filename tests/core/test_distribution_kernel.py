@@ -171,3 +171,41 @@ def test_the_compiled_and_the_python_route_answer_a_sequence_alike(robot):
         assert (got.solver, got.status) == (expected.solver, expected.status)
         np.testing.assert_allclose(got.tau, expected.tau, rtol=0,
                                    atol=1e-10 * (1 + np.abs(expected.tau).max()))
+
+
+def test_pinv_on_the_compiled_route_is_the_minimum_norm(robot):
+    """pinv: the minimum-norm torques J (J^T J)^-1 W (numpy's pseudo-inverse, independently)
+    where they fit the limits, with a disabled arm exactly 0; the Python route, which also
+    scales, agrees to rounding and names the same route and status."""
+    compiled = TorqueDistributor(robot, method='pinv')
+    python = TorqueDistributor(robot, method='pinv')
+    python.compiled_route = False
+    routes = {}
+    for k, (J, W) in enumerate(samples(robot, 200, 13)):
+        if robot.n > 3 and k == 100:
+            compiled.set_disabled([1])
+            python.set_disabled([1])
+        got, expected = compiled.solve(None, W, J), python.solve(None, W, J)
+        assert (got.solver, got.status) == (expected.solver, expected.status)
+        np.testing.assert_allclose(got.tau, expected.tau, rtol=0,
+                                   atol=1e-10 * (1 + np.abs(expected.tau).max()))
+        if got.status is DistributionStatus.OK:
+            rows = J.copy()
+            rows[list(compiled.disabled)] = 0.0
+            np.testing.assert_allclose(got.tau, np.linalg.pinv(rows.T) @ W, rtol=0,
+                                       atol=1e-9 * (1 + np.abs(got.tau).max()))
+            assert np.all(got.tau[list(compiled.disabled)] == 0.0)
+        routes[got.status.value] = routes.get(got.status.value, 0) + 1
+    assert routes.get('ok', 0) > 50 and routes.get('saturated', 0) > 5, routes
+
+
+def test_the_distributor_finds_j_itself_as_the_batch_route_does(robot):
+    """solve(p, W) without J evaluates J(p) at the one point: the torques those of the batch
+    J(p) to rounding."""
+    dist, given = TorqueDistributor(robot), TorqueDistributor(robot)
+    grid = robot.workspace_grid(spacing=0.05, margin=0.05)
+    for p in grid[::max(1, len(grid) // 50)]:
+        W = robot.gravity_wrench(p)
+        got, expected = dist.solve(p, W), given.solve(p, W, robot.jacobian(p))
+        assert got.status is expected.status
+        np.testing.assert_allclose(got.tau, expected.tau, rtol=1e-9, atol=1e-12)

@@ -27,8 +27,8 @@ bound it *is* the QP optimum, so a QP solver (:mod:`.qp_solvers`: by default New
 on the 3-D dual, exact, with DAQP's exact active set where it does not converge; DAQP or
 OSQP alone as the alternatives) is called only when some bound is active.  The closed form
 and the dual Newton, with the checks between them, run as one compiled call
-(:mod:`.distribution_kernel`); whatever that call does not realise exactly goes the general
-route below, in Python.
+(:mod:`.distribution_kernel`), as does 'pinv' where its minimum norm needs no scaling;
+whatever that call does not realise exactly goes the general route below, in Python.
 
 Best effort: when W cannot be realised inside the box the result is lexicographic: first the
 torques inside the box that minimise |J^T tau - W|^2 (the force achieved, F* = J^T tau, is
@@ -234,14 +234,21 @@ class TorqueDistributor:
         kinematics).  Returns a :class:`DistributionResult`; never raises for bad numbers.
         """
         start = time.perf_counter()
-        compiled = self.method == 'qp' and self.fast_path and self.compiled_route
+        compiled = self.compiled_route and (self.method == 'pinv' or self.fast_path)
         # float arrays of the right shapes go to the compiled route as they are; anything
         # else is validated first (the messages of bad input are the general route's)
-        if compiled and _float_array(W, (3,)) and _float_array(jacobian, (self.n, 3)):
-            result = self._solve_compiled(jacobian, W, start)
-            if result is not None:
-                return result
-            compiled = False                # tried: the general route takes it
+        if compiled and _float_array(W, (3,)):
+            given = jacobian
+            if given is None and _float_array(p, (3,)):
+                try:
+                    given, _ = self.robot.jacobian_and_mass(p)    # one compiled evaluation
+                except UnreachableError:
+                    given = None            # the general route says why
+            if _float_array(given, (self.n, 3)):
+                result = self._solve_compiled(given, W, start)
+                if result is not None:
+                    return result
+                compiled = False            # tried: the general route takes it
         J, wrench, problem = self._validate(p, W, jacobian)
         if problem is not None:
             tau = np.zeros(self.n)
@@ -263,31 +270,39 @@ class TorqueDistributor:
                                   float(self._copper @ (tau * tau)), message, solver)
 
     def _solve_compiled(self, jacobian, W, start):
-        """A qp call in one compiled call (:mod:`.distribution_kernel`) for float arrays
-        J (n, 3) and W (3,): the result when there is no rate/preload conflict and the closed
-        form or the dual Newton realises W; None for everything else, which the general
-        route then handles (validation and its messages, DAQP or OSQP, the best effort).
+        """One compiled call (:mod:`.distribution_kernel`) for float arrays J (n, 3) and
+        W (3,): the result when the qp's closed form or dual Newton realises W with no
+        rate/preload conflict, or pinv's minimum norm within the limits; None for everything
+        else, which the general route then handles (validation and its messages, DAQP or
+        OSQP, the best effort, pinv's scaling).
         """
-        lb, ub, clash = self._bounds()
-        if clash is not None:
-            return None
+        solver = self._solver
+        if self.method == 'pinv':
+            # the minimum norm inside the torque limits, where it needs neither scaling nor
+            # the rate limit's clipping
+            if self._rate is not None and self._tau_prev is not None:
+                return None
+            d, lb, ub, newton, name = self._d_pinv, self._hard_lo, self._hard_hi, False, 'pinv'
+        else:
+            lb, ub, clash = self._bounds()
+            if clash is not None:
+                return None
+            d, newton, name = self._d_qp, self.qp_solver == 'dual_newton', 'closed_form'
         J, wrench = kernel_input(jacobian), kernel_input(W)
         tau, out = np.empty(self.n), np.empty(4)
-        newton = self.qp_solver == 'dual_newton'
-        solver = self._solver
         route = distribution_kernel.distribute(
-            J, wrench, self._d_qp, solver.d if newton else self._d_qp, kernel_input(lb),
-            kernel_input(ub), self._torque_reach, self._copper, newton,
+            J, wrench, d, solver.d if newton else d, kernel_input(lb), kernel_input(ub),
+            self._torque_reach, self._copper, newton,
             solver.multipliers if newton else self._no_multipliers,
             solver.warm if newton else False, DUAL_NEWTON_ITERATIONS, tau, out)
         if route == distribution_kernel.GENERAL:
             return None
         if route == distribution_kernel.DUAL_NEWTON:
             solver.answered()
+            name = solver.name
         self._tau_prev = tau
-        return DistributionResult(
-            tau, DistributionStatus.OK, out[:3], time.perf_counter() - start, float(out[3]),
-            '', 'closed_form' if route == distribution_kernel.CLOSED_FORM else solver.name)
+        return DistributionResult(tau, DistributionStatus.OK, out[:3],
+                                  time.perf_counter() - start, float(out[3]), '', name)
 
     def _validate(self, p, W, jacobian):
         """(J, W, None) or (None, None, reason) for malformed or non-finite input."""
@@ -304,7 +319,7 @@ class TorqueDistributor:
                 point = _real_array(p)
                 if point.shape != (3,) or not np.isfinite(point).all():
                     return None, None, f'p: expected 3 finite coordinates (m), got {p!r}'
-                J = self.robot.jacobian(point)
+                J, _ = self.robot.jacobian_and_mass(point)     # one compiled evaluation
             except UnreachableError as exc:
                 return None, None, f'p: {exc}'
             except (TypeError, ValueError) as exc:

@@ -19,6 +19,9 @@ the one :meth:`TorqueDistributor._solve_qp` takes, step for step:
    box and refined on the free set when J^T tau misses W by more than 1e-10 (1 + max |W|):
    DUAL_NEWTON when the equality then holds to the tolerance.
 
+The minimum-norm method ('pinv') takes steps 1 and 2 with D = 1 on the working arms and the
+torque limits as the box: its torques need no scaling there.
+
 Everything else (a rank test that fails, an overflow, a W beyond the box, Newton's method
 not converging, non-finite input) returns GENERAL without touching the warm start: the
 caller's Python route then handles the call as it always did (DAQP, the best effort, the
@@ -82,7 +85,8 @@ def weighted_min_norm(J, wrench, d, tau):
     if not (isfinite(x0) and isfinite(x1) and isfinite(x2)):
         return False
     for k in range(J.shape[0]):
-        tau[k] = d[k] * (J[k, 0] * x0 + J[k, 1] * x1 + J[k, 2] * x2)
+        # a working arm's torque; exactly +0 for one that is not (0 * x could be -0)
+        tau[k] = d[k] * (J[k, 0] * x0 + J[k, 1] * x1 + J[k, 2] * x2) if d[k] != 0.0 else 0.0
     return True
 
 

@@ -1,7 +1,8 @@
 # Copyright 2026 The redelta authors
 # SPDX-License-Identifier: Apache-2.0
 """What :meth:`redelta_core.distribution.TorqueDistributor.solve` returns, and the diagonal of
-its QP's weighting H (docs/model.md, "Torque distribution")."""
+its QP's weighting H (docs/model.md, "Torque distribution").
+"""
 
 import enum
 from dataclasses import dataclass
