@@ -1,6 +1,8 @@
 """Bag benchmarks: recorder at 1 kHz on 8 topics (recorded / published, recorder CPU per
-message), replay timing at 1 kHz (lateness against the schedule), BagWriter / BagReader
-throughput.  Figures only; nothing is asserted."""
+message), with its default poll_period (recorder: every 5 ms, all that came in one wake-up)
+against a wake-up per message (recorder_per_message: poll_period 0), RECORDER_REPEATS times
+each, interleaved (the run of median CPU); replay timing at 1 kHz (lateness against the
+schedule), BagWriter / BagReader throughput.  Figures only; nothing is asserted."""
 
 import os
 import shutil
@@ -11,8 +13,17 @@ from pathlib import Path
 import numpy as np
 
 TOPICS = 8
+POLL_PERIOD = 0.005          # the recorder's default poll_period (s)
+RECORDER_REPEATS = 3         # polled and per-message recorder runs, interleaved
 RECORD_S = 3.0
 REPLAY_N = 2000
+
+
+def _median_by_cpu(runs):
+    """The run of median recorder CPU per message, with every run's figure."""
+    ranked = sorted(runs, key=lambda r: r['recorder_cpu_us_per_message'])
+    return dict(ranked[(len(ranked) - 1) // 2],
+                cpu_us_per_message_runs=[r['recorder_cpu_us_per_message'] for r in runs])
 
 
 def _environment():
@@ -35,16 +46,17 @@ def _spin_until(node, predicate, timeout):
         rclpy.spin_once(node, timeout_sec=0.01)
 
 
-def bench_recorder(node, work):
+def bench_recorder(node, work, poll_period, tag):
     import rclpy
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from rosbags.rosbag2 import Reader
     from sensor_msgs.msg import JointState
     qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
     pubs = [node.create_publisher(JointState, f'/bench/t{i}', qos) for i in range(TOPICS)]
-    bag = work / 'rec'
+    bag = work / f'rec_{tag}'
     proc = _start('recorder', ['-r', '__ns:=/bench', '-p', f'output:={bag}',
-                               '-p', 'include_topics:=[""]'], work / 'recorder.log')
+                               '-p', 'include_topics:=[""]', '-p', f'poll_period:={poll_period}'],
+                  work / f'recorder_{tag}.log')
     try:
         _spin_until(node, lambda: all(p.get_subscription_count() for p in pubs), 30)
         cpu0 = proc.cpu_seconds()
@@ -71,7 +83,10 @@ def bench_recorder(node, work):
     with Reader(bag) as reader:
         recorded = reader.message_count
     published = count * TOPICS
-    return {'topics': TOPICS, 'publish_rate_hz': count / wall, 'published': published,
+    for pub in pubs:
+        node.destroy_publisher(pub)
+    return {'poll_period_s': poll_period, 'topics': TOPICS, 'publish_rate_hz': count / wall,
+            'published': published,
             'recorded': recorded, 'recorder_cpu_us_per_message': cpu / published * 1e6,
             'recorder_cpu_share_of_one_core': cpu / wall}
 
@@ -145,7 +160,13 @@ def run(output_dir):
     node = rclpy.create_node('bench_bags')
     try:
         result['core'] = bench_core(work)
-        result['recorder'] = bench_recorder(node, work)
+        runs = {'recorder': [], 'recorder_per_message': []}
+        for repeat in range(RECORDER_REPEATS):
+            runs['recorder'].append(bench_recorder(node, work, POLL_PERIOD, f'poll_{repeat}'))
+            runs['recorder_per_message'].append(
+                bench_recorder(node, work, 0.0, f'per_message_{repeat}'))
+        for key, figures in runs.items():
+            result[key] = _median_by_cpu(figures)
         result['replay'] = [bench_replay(node, work, rate) for rate in (1.0, 2.0)]
     finally:
         node.destroy_node()

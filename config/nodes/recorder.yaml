@@ -14,3 +14,4 @@
     sim_stamp: source          # use_sim_time: /clock in effect when a message was sent | reception
     flush_period: 0.5          # s (wall): at most this much is lost if the recorder is killed
     discovery_period: 0.5      # s (wall): re-check the graph for new topics
+    poll_period: 0.005         # s (wall): take what came every this often, in one wake-up; 0 = per message

@@ -70,10 +70,12 @@ def wait_recorded(node, publishers, recorder):
                20.0, 'recorder subscriptions', [recorder])
 
 
-def test_1khz_four_topics_nothing_lost_and_metadata(node, tmp_path):
+@pytest.mark.parametrize('poll_period', [0.005, 0.0], ids=['polled', 'per_message'])
+def test_1khz_four_topics_nothing_lost_and_metadata(node, tmp_path, poll_period):
+    """Taken every 5 ms (the default) or a wake-up per message: every message, in order."""
     publishers = make_publishers(node, TOPICS)
     bag = tmp_path / 'bag'
-    recorder = start_recorder(tmp_path, bag)
+    recorder = start_recorder(tmp_path, bag, '-p', f'poll_period:={poll_period}')
     try:
         wait_recorded(node, publishers, recorder)
         t_start = node.get_clock().now().nanoseconds
@@ -196,10 +198,11 @@ def test_unusable_output_fails_cleanly(tmp_path):
     assert code == 2 and 'output' in out, out
 
 
-def test_sim_time_stamp_is_the_clock_in_effect_when_sent(node, tmp_path):
+@pytest.mark.parametrize('poll_period', [0.005, 0.0], ids=['polled', 'per_message'])
+def test_sim_time_stamp_is_the_clock_in_effect_when_sent(node, tmp_path, poll_period):
     """Under use_sim_time every message is stamped with the /clock published just before it,
-    even in a burst that the recorder works through long after (queues of different topics
-    handed out one message per executor wake-up)."""
+    even in a burst that the recorder works through long after (taken in batches, or queues
+    of different topics handed out one message per executor wake-up)."""
     from builtin_interfaces.msg import Time
     from rosgraph_msgs.msg import Clock
     topics = [f'{NS}/header', f'{NS}/text']
@@ -207,7 +210,8 @@ def test_sim_time_stamp_is_the_clock_in_effect_when_sent(node, tmp_path):
     clock_pub = node.create_publisher(Clock, '/clock', QOS)
     bag = tmp_path / 'sim'
     recorder = start_recorder(tmp_path, bag, '-p', 'use_sim_time:=true',
-                              '-p', 'include_topics:=["/clock"]')
+                              '-p', 'include_topics:=["/clock"]',
+                              '-p', f'poll_period:={poll_period}')
     steps, t0, dt = 400, 7 * 10**9, 1_000_000
     try:
         wait_recorded(node, publishers, recorder)

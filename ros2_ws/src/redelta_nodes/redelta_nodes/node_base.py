@@ -158,7 +158,8 @@ class PolledSubscription:
     (rclpy 7.1).
     """
 
-    def __init__(self, node, msg_type, topic, callback, qos_profile, limit=1000):
+    def __init__(self, node, msg_type, topic, callback, qos_profile, limit=1000,
+                 with_info=False):
         check_is_valid_msg_type(msg_type)       # loads the type support, as rclpy does
         with node.handle:
             self.handle = _rclpy.Subscription(node.handle, msg_type, topic,
@@ -166,10 +167,14 @@ class PolledSubscription:
         self.msg_type = msg_type
         self.callback = callback
         self.limit = int(limit)
+        self.with_info = with_info
         self.topic_name = self.handle.get_topic_name()
 
     def poll(self):
-        """Hand what the reader holds now to the callback; returns how many samples."""
+        """Hand what the reader holds now to the callback (``callback(data)``, or
+        ``callback(data, info)`` with ``with_info``: the message info dict of rclpy, DDS
+        source and reception timestamps included); returns how many samples.
+        """
         taken = 0
         while taken < self.limit:
             with self.handle:
@@ -177,7 +182,10 @@ class PolledSubscription:
             if sample is None:
                 break
             taken += 1
-            self.callback(sample[0])
+            if self.with_info:
+                self.callback(sample[0], sample[1])
+            else:
+                self.callback(sample[0])
         return taken
 
     def destroy(self):
@@ -202,14 +210,14 @@ class ControlNode(Node):
         self.guard.attach(self.get_logger())
 
     def create_polled_subscription(self, msg_type, topic, callback, qos_profile, raw=True,
-                                   limit=1000):
+                                   limit=1000, with_info=False):
         """A :class:`PolledSubscription` for ``callback`` (guarded); its samples are always
         serialized (``raw`` must be True: the argument mirrors ``create_subscription``).
         """
         if not raw:
             raise ValueError('a polled subscription hands out serialized samples: raw=True')
         subscription = PolledSubscription(self, msg_type, topic, self.guard.wrap(topic, callback),
-                                          qos_profile, limit)
+                                          qos_profile, limit, with_info)
         self.polled.append(subscription)
         return subscription
 

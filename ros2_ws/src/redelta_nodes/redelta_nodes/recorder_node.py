@@ -6,8 +6,8 @@ Subscribes raw (the serialized bytes DDS delivered, never deserialised) to the t
 ``topics`` or, when that list is empty, to every topic of the node's namespace (``scope:
 namespace``) or of the whole graph (``scope: all``), plus ``include_topics``; the graph is
 re-checked every ``discovery_period`` s so topics that appear later are recorded too.  Each
-message is written in its callback, stamped (ns) with its receive time on the node's clock: the
-time DDS received it.  Under use_sim_time the node's clock is defined only by the /clock
+message is written when it is taken, stamped (ns) with its receive time on the node's clock:
+the time DDS received it.  Under use_sim_time the node's clock is defined only by the /clock
 messages, and the stamp is the sim time in effect when the message was sent: the latest /clock
 whose DDS source timestamp precedes the message's (``sim_stamp: source``, default; both source
 timestamps come from the host clock of the publishers, so the recorder's own scheduling delays
@@ -20,9 +20,12 @@ Subscriptions: keep last ``queue_depth`` (default 1000), reliable unless a publi
 best effort, transient local if every publisher offers it (what ``ros2 bag record`` does).  The
 publishers' offered QoS profiles are stored as topic metadata.
 
-Every ``flush_period`` s what was written is flushed to disk, so a recorder killed hard loses at
-most that much; ``python -m redelta_core.bags reindex <bag>`` then rebuilds the bag.  SIGINT or
-SIGTERM: the queued messages are drained, the bag is closed (metadata.yaml), exit 0.
+The recorded topics' samples wait in their DDS readers and are taken every ``poll_period`` s
+(5 ms) in one wake-up, all that came (0: a wake-up for each message, which costs more CPU
+than writing it).  Every ``flush_period`` s what was written is flushed to disk, so a
+recorder killed hard loses at most that much; ``python -m redelta_core.bags reindex <bag>``
+then rebuilds the bag.  SIGINT or SIGTERM: the queued messages are drained, the bag is closed
+(metadata.yaml), exit 0.
 Bad parameters or an output that cannot be created: error on stderr, nothing created, exit 2.
 """
 
@@ -104,6 +107,9 @@ def parameter_specs():
              (0.001, 3600.0), read_only=True),
         Spec('discovery_period', 0.5, 're-check the graph for new topics every this many '
              'seconds (wall)', (0.001, 3600.0), read_only=True),
+        Spec('poll_period', 0.005, 'take what came on the recorded topics every this many '
+             'seconds (wall), in one wake-up; keep it well below queue_depth messages of the '
+             'fastest topic; 0: wake up for every message', (0.0, 1.0), read_only=True),
     ]
 
 
@@ -124,7 +130,6 @@ class RecorderNode(ControlNode):
         self._pending = deque()     # sim time: (DDS timestamp, arrival, handle, data) to stamp
         self._stamp_key = {'source': 'source_timestamp',
                            'reception': 'received_timestamp'}[p['sim_stamp']]
-        self._recording_subs = {}    # topic -> subscription
         self._takers = []           # (subscription, message class, bag handle)
         self._handles = {}          # topic -> bag handle
         self._warned = set()
@@ -141,6 +146,9 @@ class RecorderNode(ControlNode):
             self.create_timer(p['flush_period'], self.bag.flush, clock=steady)
             # wakes the spin loop; settles pending messages when nothing else arrives
             self.create_timer(0.25, self.settle, clock=steady)
+            self._polled = []           # the recorded topics' readers, with poll_period
+            if p['poll_period'] > 0.0:
+                self.create_timer(p['poll_period'], self.poll, clock=steady)
             self.discover()
         except BaseException:
             self.bag.abort()   # a recorder that failed at start leaves nothing behind
@@ -205,18 +213,34 @@ class RecorderNode(ControlNode):
         type_hash = str(publishers[0].topic_type_hash) if publishers else None
         handle = self.bag.add_topic(topic, msgtype, [bag_qos(q) for q in offered], type_hash)
 
-        def on_message(data, info, handle=handle):
-            self.received += 1
-            self.store(handle, data, info)
-            self.take_queued()
-            self.settle()
+        if self.params['poll_period'] > 0.0:
+            def on_sample(data, info, handle=handle):
+                self.received += 1
+                self.store(handle, data, info)
 
-        subscription = self.create_subscription(cls, topic, on_message, qos, raw=True)
-        self._recording_subs[topic] = subscription
-        self._takers.append((subscription, cls, handle))
+            self._polled.append(self.create_polled_subscription(
+                cls, topic, on_sample, qos, limit=depth, with_info=True))
+        else:
+            def on_message(data, info, handle=handle):
+                self.received += 1
+                self.store(handle, data, info)
+                self.take_queued()
+                self.settle()
+
+            subscription = self.create_subscription(cls, topic, on_message, qos, raw=True)
+            self._takers.append((subscription, cls, handle))
         self._handles[topic] = handle
         self.get_logger().info(f'recording {topic} ({msgtype}, '
                                f'{"reliable" if reliable else "best effort"}, depth {depth})')
+
+    def poll(self):
+        """With ``poll_period``: take everything the recorded topics' readers hold (the
+        messages wait in DDS, up to queue_depth each, and no executor wakes up for them: one
+        wake-up per message costs far more than writing it), then settle.
+        """
+        for subscription in self._polled:
+            subscription.poll()
+        self.settle()
 
     def take_queued(self):
         """Take what is queued on every recorded topic now (at most DRAIN_BATCH each), with
@@ -373,6 +397,7 @@ def main(args=None):
                         raise
                     node.guard.record('executor', exc)
         except BaseException:
+            node.poll()
             node.settle(everything=True)
             node.bag.close()   # keep what was recorded as a complete bag, then report
             raise
@@ -381,6 +406,7 @@ def main(args=None):
         quiet_since, last = time.monotonic(), node.received
         while time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.02)
+            node.poll()
             if node.received != last:
                 quiet_since, last = time.monotonic(), node.received
             elif time.monotonic() - quiet_since > 0.2:

@@ -3,8 +3,9 @@
 """visualizer node: the whole linkage as RViz / Foxglove markers, and its passive joints.
 
 From ``joint_states`` (forward kinematics of the measured angles) it publishes, at ``rate``
-Hz of wall time, a ``visualization_msgs/MarkerArray`` on ``markers`` in the base frame
-(``frame_id``), geometry from :mod:`redelta_core.linkage`:
+Hz of wall time (taking the newest state and command and every reference that came at each
+tick, without a wake-up per message), a ``visualization_msgs/MarkerArray`` on ``markers`` in
+the base frame (``frame_id``), geometry from :mod:`redelta_core.linkage`:
 - ``base``: the base circle; ``motors``: a sphere per motor, ``upper_arms``: a line per arm,
   both coloured by the motor's torque against its limit (``joint_command``: green at 0,
   red at the limit) and dark grey for an actuator the distributor reports disabled (its
@@ -48,6 +49,8 @@ from .wire import ReferenceInput
 
 NS = 1_000_000_000
 GREY = (0.25, 0.25, 0.25, 1.0)
+# s: the inputs are taken at least this often (the real-time reference queue holds 100)
+MAX_POLL_PERIOD = 0.02
 
 
 def parameter_specs():
@@ -102,12 +105,15 @@ class VisualizerNode(ControlNode):
         self.command_input = self.interface.command_input()
         self.reference_input = ReferenceInput()
         control = qos.control(lockstep)
-        self.create_subscription(JointState, self.state_topic, self._on_state, control,
-                                 raw=True)
-        self.create_subscription(self.interface.command_type, self.command_topic,
-                                 self._on_command, control, raw=True)
-        self.create_subscription(MultiDOFJointTrajectory, 'reference', self._on_reference,
-                                 qos.stream(lockstep), raw=True)
+        # the per-step topics wait in DDS and are taken at each marker tick, all at once: a
+        # wake-up per message (three per step) would cost far more than the markers
+        self.inputs = [
+            self.create_polled_subscription(JointState, self.state_topic, self._on_state,
+                                            control),
+            self.create_polled_subscription(self.interface.command_type, self.command_topic,
+                                            self._on_command, control),
+            self.create_polled_subscription(MultiDOFJointTrajectory, 'reference',
+                                            self._on_reference, qos.stream(lockstep))]
         self.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics,
                                  qos.EVENTS)
         self.marker_pub = self.create_publisher(MarkerArray, 'markers', 10)
@@ -122,6 +128,9 @@ class VisualizerNode(ControlNode):
         self.path_sent = -np.inf        # steady s
         self.published = 0
         self.create_timer(1.0 / prm['rate'], self._publish, clock=STEADY)
+        if 1.0 / prm['rate'] > MAX_POLL_PERIOD:
+            # a slow marker rate would let the reference queue overflow between ticks
+            self.create_timer(MAX_POLL_PERIOD, self._take_inputs, clock=STEADY)
         self.create_timer(0.5, self._report, clock=STEADY)
 
     # ------------------------------------------------------------------ inputs
@@ -223,7 +232,12 @@ class VisualizerNode(ControlNode):
             out.append(arrow)
         return MarkerArray(markers=out), link
 
+    def _take_inputs(self):
+        for subscription in self.inputs:
+            subscription.poll()
+
     def _publish(self):
+        self._take_inputs()
         if self.state is None:
             return
         stamp, q = self.state
