@@ -25,6 +25,7 @@ from .processes import (DEFAULT_LAYOUT, LAYOUTS, NODES, NS, NodeProcess, NodeSpe
 
 HISTORY = 20000         # diagnostic statuses kept in ChainRun.diagnostic_history
 CHECK_PERIOD = 0.02     # s between the monitor's liveness and progress checks
+POLL_PERIOD = 0.005     # s between the monitor's takes of the recorded topics
 RECORDED = ('pose', 'reference', 'command', 'state')
 SETTLE_DIAGNOSTICS = 1.2  # s recorded after the last step: one more round of diagnostics
 SETTLE_QUIET = 0.5      # ... and until no recorded sample came for this long
@@ -119,6 +120,7 @@ class ChainRun:
         from sensor_msgs.msg import JointState
         from trajectory_msgs.msg import MultiDOFJointTrajectory
         from redelta_nodes import qos
+        from redelta_nodes.node_base import PolledSubscription
         node = Node('demo_monitor', namespace=self.namespace)
         self.raw = {'pose': [], 'reference': [], 'command': [], 'state': []}
         self.types = {'pose': PoseStamped, 'reference': MultiDOFJointTrajectory,
@@ -172,20 +174,29 @@ class ChainRun:
         if self.interface is not None:
             topics['command'] = (self.interface.command_type, self.interface.command_topic)
             topics['state'] = (JointState, self.interface.state_topic)
+        # Polled readers (redelta_nodes.node_base.PolledSubscription): the samples wait in
+        # DDS (depth 1000) and the run loop takes them all every POLL_PERIOD, instead of an
+        # executor wake-up per message, which costs more than the chain's own work per step
         self._matched = [
-            node.create_subscription(topics[kind][0], topics[kind][1], self.raw[kind].append,
-                                     # the lockstep stream is transient-local; real time
-                                     # is volatile (a transient-local reader would not match)
-                                     qos.RECORDER_STREAM if kind == 'reference' and
-                                     self.lockstep else qos.RECORDER, raw=True)
+            PolledSubscription(node, topics[kind][0], topics[kind][1], self.raw[kind].append,
+                               # the lockstep stream is transient-local; real time is
+                               # volatile (a transient-local reader would not match)
+                               qos.RECORDER_STREAM if kind == 'reference' and self.lockstep
+                               else qos.RECORDER)
             for kind in self.record if kind != 'pose']
+        self._polled = list(self._matched)
         node.create_subscription(DiagnosticArray, '/diagnostics', on_diag, qos.EVENTS)
         # The plant waits for a platform_pose subscriber before step 0 (parameter
         # wait_for_pose_subscribers), so this one is created only once every other recorded
         # topic is matched: nothing of the run is lost to discovery.
-        self._pose_subscription = lambda: node.create_subscription(
-            PoseStamped, 'platform_pose', on_pose, qos.RECORDER, raw=True)
+        self._pose_subscription = lambda: self._polled.append(PolledSubscription(
+            node, PoseStamped, 'platform_pose', on_pose, qos.RECORDER))
         return node
+
+    def _poll(self):
+        """Take what the recorded topics' readers hold (oldest first)."""
+        for subscription in self._polled:
+            subscription.poll()
 
     def _values_of(self, kind, msg):
         """The recorded numbers of a message: the position (3,) of a pose or reference, the
@@ -341,7 +352,8 @@ class ChainRun:
             pose_subscribed = False
             next_check = 0.0
             while self.last_pose_step < self.steps or self.keep_open:
-                executor.spin_once(timeout_sec=0.05)
+                executor.spin_once(timeout_sec=POLL_PERIOD)
+                self._poll()
                 now = time.monotonic()
                 if now < next_check:
                     continue        # the bookkeeping below costs more than a message
@@ -379,7 +391,8 @@ class ChainRun:
                 reporting = {f'{self.namespace}/{spec.executable}' for spec in self.specs
                              if spec.executable in NODES}
                 while True:
-                    executor.spin_once(timeout_sec=0.05)
+                    executor.spin_once(timeout_sec=POLL_PERIOD)
+                    self._poll()
                     now = time.monotonic()
                     if self._received() != received:
                         received, last_sample = self._received(), now
@@ -389,9 +402,12 @@ class ChainRun:
                     if settled or now - start >= SETTLE_MAX:
                         break
         finally:
+            self._poll()        # before the stop: what came while the chain still ran
             self.exit_codes = self.stop()
             self._decode()
             executor.remove_node(node)
+            for subscription in self._polled:
+                subscription.destroy()
             node.destroy_node()
             if own_context:
                 rclpy.try_shutdown()

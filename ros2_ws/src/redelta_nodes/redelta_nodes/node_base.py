@@ -188,6 +188,11 @@ class PolledSubscription:
                 self.callback(sample[0])
         return taken
 
+    def get_publisher_count(self):
+        """Matched publishers, as ``Subscription.get_publisher_count``."""
+        with self.handle:
+            return self.handle.get_publisher_count()
+
     def destroy(self):
         self.handle.destroy_when_not_in_use()
 
