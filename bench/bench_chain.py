@@ -7,10 +7,12 @@ Real time at 500 Hz, 1 kHz (REAL_TIME_REPEATS times, the run of median p99 repor
 --long): the state-to-command latency (the plant's joint_states publish to its receipt of
 the command stamped with that state's stamp), the fraction of states answered before the
 plant's next step, safe stops (of which the hold before the first command) and how late the
-plant's ticks came; then 1 kHz under SCHED_FIFO where this machine permits it, and in one
-process.  Nodes are the installed executables (redelta_nodes/container for a shared process)
-plus the recording monitor of redelta_bringup.chain in this process, with the CPU time of
-every process per simulated step."""
+plant's ticks came; then 1 kHz under SCHED_FIFO where this machine permits it, in one
+process, and in the default's processes with the plant-distributor loop over DDS
+(DDS_LOOP_LAYOUT) instead of wired inside the process.  Nodes are the installed executables
+(redelta_nodes/container for a shared process) plus the recording monitor of
+redelta_bringup.chain in this process, with the CPU time of every process per simulated
+step."""
 
 import os
 import tempfile
@@ -19,13 +21,15 @@ from pathlib import Path
 
 import numpy as np
 
-from redelta_bringup.chain import (DEFAULT_LAYOUT, LAYOUTS, RECORDED, ChainRun, chain_specs,
-                                   fifo_permitted, find_config_dir)
+from redelta_bringup.chain import (DEFAULT_LAYOUT, INTRA_PROCESS_LAYOUTS, LAYOUTS, RECORDED,
+                                   ChainRun, chain_specs, fifo_permitted, find_config_dir)
 from redelta_core import load_robot
 from redelta_core.trajectory import load_task, plan_task
 
 CYCLES = 2
 BASELINE_LAYOUT = 'processes'
+# the default's process groups with the plant-distributor loop over DDS (real time, once)
+DDS_LOOP_LAYOUT = 'control_process'
 REPEATS = 3
 REAL_TIME_SECONDS = 20.0
 # 1 kHz real time, default and baseline interleaved: the figures are those of the run with
@@ -152,6 +156,11 @@ def _real_time_figures(run, wall_s, seconds):
     }
 
 
+def _group_label(layout, group):
+    label = '+'.join(group)
+    return f'{label} (intra-process)' if layout in INTRA_PROCESS_LAYOUTS else label
+
+
 def run(output_dir, long=False):
     config = find_config_dir()
     robot_path = config / 'robots' / '4n-3.yaml'
@@ -164,8 +173,8 @@ def run(output_dir, long=False):
     logs = Path(tempfile.mkdtemp(prefix='bench_chain_'))
     result = {'robot': robot.name, 'rate_hz': 1000.0, 'cycles': CYCLES,
               'default_layout': DEFAULT_LAYOUT, 'baseline_layout': BASELINE_LAYOUT,
-              'layouts': {name: ['+'.join(group) for group in groups] or ['one per node']
-                          for name, groups in LAYOUTS.items()}}
+              'layouts': {name: [_group_label(name, group) for group in groups]
+                          or ['one per node'] for name, groups in LAYOUTS.items()}}
 
     # lockstep: the default and the baseline REPEATS times, interleaved; then the others once
     lockstep = {}
@@ -239,6 +248,9 @@ def run(output_dir, long=False):
         result['scheduling']['baseline_real_time_1000hz_fifo'] = real_time(
             1000.0, BASELINE_LAYOUT, 'baseline_fifo', FIFO_PRIORITY)
     result['real_time_1000hz_one_process'] = real_time(1000.0, 'one_process', 'one_process')
+    # the default's pair with its loop over DDS: what wiring it inside the process gives
+    result[f'real_time_1000hz_{DDS_LOOP_LAYOUT}'] = real_time(1000.0, DDS_LOOP_LAYOUT,
+                                                              DDS_LOOP_LAYOUT)
     result['logs'] = str(logs)
     return result
 

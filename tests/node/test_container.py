@@ -9,7 +9,7 @@ from redelta_nodes.container import UsageError, parse_arguments
 
 
 def test_arguments_split_per_node():
-    global_args, nodes = parse_arguments([
+    global_args, nodes, intra_process = parse_arguments([
         '--ros-args', '-r', '__ns:=/other',
         '--node', 'plant', '--ros-args', '-p', 'rate:=500.0',
         '--node', 'distributor', '-p', 'kp:=1.0',
@@ -18,6 +18,15 @@ def test_arguments_split_per_node():
     assert nodes == [('plant', ['--ros-args', '-p', 'rate:=500.0']),
                      ('distributor', ['--ros-args', '-p', 'kp:=1.0']),
                      ('kinematics', [])]
+    assert not intra_process
+
+
+def test_intra_process_is_an_option_of_the_container_not_of_a_node():
+    global_args, nodes, intra_process = parse_arguments([
+        '--intra-process', '--node', 'plant', '--node', 'distributor', '--intra-process'])
+    assert intra_process and global_args == []
+    # after a --node it is that node's argument (rclpy would refuse it there)
+    assert nodes == [('plant', []), ('distributor', ['--ros-args', '--intra-process'])]
 
 
 @pytest.mark.parametrize('argv, why', [

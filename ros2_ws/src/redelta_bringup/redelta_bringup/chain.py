@@ -18,10 +18,10 @@ import numpy as np
 
 from .hostile_inputs import is_hostile
 # the chain's processes; re-exported: callers import them from here
-from .processes import (DEFAULT_LAYOUT, LAYOUTS, NODES, NS, NodeProcess, NodeSpec,  # noqa: F401
-                        chain_specs, container_command, fifo_permitted, find_config_dir,
-                        find_executable, isolate_ros_environment, scheduled,
-                        wait_for_a_recorder)
+from .processes import (DEFAULT_LAYOUT, INTRA_PROCESS_LAYOUTS, LAYOUTS,  # noqa: F401
+                        NODES, NS, NodeProcess, NodeSpec, chain_specs, container_command,
+                        fifo_permitted, find_config_dir, find_executable,
+                        isolate_ros_environment, scheduled, wait_for_a_recorder)
 
 HISTORY = 20000         # diagnostic statuses kept in ChainRun.diagnostic_history
 CHECK_PERIOD = 0.02     # s between the monitor's liveness and progress checks
@@ -305,7 +305,7 @@ class ChainRun:
     def start(self):
         for label, members in self.process_groups():
             command = members[0].command() if len(members) == 1 else \
-                container_command(members)
+                container_command(members, self.layout in INTRA_PROCESS_LAYOUTS)
             command = scheduled(command, self.priority, self.cpus.get(label))
             self.processes.append(NodeProcess(command, self.log_dir / f'{label}.log',
                                               label, env=self.env).start())
@@ -456,6 +456,6 @@ class ChainRun:
         return self.wall['last_step'] - self.wall['first_step']
 
 
-__all__ = ['DEFAULT_LAYOUT', 'LAYOUTS', 'ChainRun', 'NodeProcess', 'NodeSpec', 'chain_specs',
-           'container_command', 'fifo_permitted', 'find_config_dir', 'find_executable',
-           'isolate_ros_environment', 'scheduled', 'wait_for_a_recorder']
+__all__ = ['DEFAULT_LAYOUT', 'INTRA_PROCESS_LAYOUTS', 'LAYOUTS', 'ChainRun', 'NodeProcess',
+           'NodeSpec', 'chain_specs', 'container_command', 'fifo_permitted', 'find_config_dir',
+           'find_executable', 'isolate_ros_environment', 'scheduled', 'wait_for_a_recorder']

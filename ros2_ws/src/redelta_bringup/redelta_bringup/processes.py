@@ -120,11 +120,12 @@ def scheduled(command, priority=None, cpus=None):
     return prefix + list(command)
 
 
-def container_command(specs):
+def container_command(specs, intra_process=False):
     """The command that runs the nodes of ``specs`` in one process (redelta_nodes/container),
-    each with its own parameter file and overrides.
+    each with its own parameter file and overrides; ``intra_process``: with the control loop
+    wired inside the process (``container --intra-process``).
     """
-    cmd = [str(find_executable('container'))]
+    cmd = [str(find_executable('container'))] + (['--intra-process'] if intra_process else [])
     for spec in specs:
         cmd += ['--node', spec.executable] + spec.ros_arguments()
     return cmd
@@ -136,9 +137,13 @@ LAYOUTS = {
     'processes': (),
     'one_process': (NODES,),
     'control_process': (('plant', 'distributor'), ('kinematics', 'trajectory')),
+    'control_loop': (('plant', 'distributor'), ('kinematics', 'trajectory')),
 }
+# Layouts whose shared processes wire the control loop inside the process: joint_states and
+# joint_command between plant and distributor without DDS (redelta_nodes.intra_process).
+INTRA_PROCESS_LAYOUTS = frozenset({'control_loop'})
 # What the demo and the bench's default run (docs/benchmarks.md, chain: why this one).
-DEFAULT_LAYOUT = 'control_process'
+DEFAULT_LAYOUT = 'control_loop'
 
 
 class NodeProcess:

@@ -14,6 +14,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
 from . import qos
+from .intra_process import BUS, connect
 from .parameters import Spec, StartupError, one_of
 
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
@@ -90,13 +91,16 @@ def spin(executor, kind, stop, node):
     creates a timer per spin_once with a timeout, so it waits without one and a steady wake
     timer on ``node`` bounds how long a stop request waits (0.2 s).  An exception that escapes
     a callback anyway (the node's callbacks are guarded, see node_base) is counted by the
-    node's guard and the loop goes on.
+    node's guard and the loop goes on.  Between callbacks it runs what the nodes posted to
+    each other in this process (:mod:`redelta_nodes.intra_process`).
     """
     guard = getattr(node, 'guard', None)
 
     def once(**kwargs):
         try:
             executor.spin_once(**kwargs)
+            if BUS.pending:
+                BUS.drain()
         except (KeyboardInterrupt, ExternalShutdownException):
             raise
         except Exception as exc:
@@ -123,10 +127,11 @@ def run_node(factory, args=None, name='redelta node'):
     return run_nodes([factory], args, name)
 
 
-def run_nodes(factories, args=None, name='redelta node'):
+def run_nodes(factories, args=None, name='redelta node', intra_process=False):
     """:func:`run_node` for several nodes in one process: each of ``factories`` builds one
     node (in order), and one executor spins them all.  Their ``executor`` parameters must
-    agree (a StartupError names them otherwise).
+    agree (a StartupError names them otherwise).  ``intra_process``: wire their control loop
+    inside the process (:func:`redelta_nodes.intra_process.connect`).
     """
     stop = init_ros(args)
     nodes = []
@@ -134,6 +139,10 @@ def run_nodes(factories, args=None, name='redelta node'):
     try:
         for factory in factories:
             nodes.append(factory())
+        if intra_process:
+            for topic, publishing, subscribing in connect(nodes):
+                nodes[0].get_logger().info(f'intra-process: {topic} from {publishing} to '
+                                           f'{subscribing}')
         kinds = {}
         for node in nodes:
             params = getattr(node, 'params', None)

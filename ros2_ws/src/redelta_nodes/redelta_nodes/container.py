@@ -15,10 +15,16 @@ example ``--ros-args -r __ns:=/other``).  The nodes are the same classes as thei
 executables (``ros2 run redelta_nodes plant``), with the same parameters; their
 ``executor`` parameters must agree, and that executor spins them all.
 
+``--intra-process`` (before the first ``--node``) also wires the per-step path inside the
+process (:mod:`redelta_nodes.intra_process`): the plant's joint_states go straight to the
+distributor and its joint_command straight back, the trajectory's reference straight to the
+kinematics node (lockstep), all still published over DDS for everyone else; a wired reader
+takes its topic from nobody else.
+
 Why: between two nodes of one process a message does not cross a process boundary, and one
-executor wakes instead of one per node.  docs/benchmarks.md (chain, layouts) gives what each
-layout measured; in lockstep every layout computes the same commands bit for bit
-(tests/integration/test_layouts.py).
+executor wakes instead of one per node; intra-process, the loop does not wait for DDS at all.
+docs/benchmarks.md (chain, layouts) gives what each layout measured; in lockstep every
+layout computes the same commands bit for bit (tests/integration/test_layouts.py).
 """
 
 import importlib
@@ -35,18 +41,26 @@ NODE_CLASSES = {
 }
 
 
+INTRA_PROCESS_FLAG = '--intra-process'
+
+
 class UsageError(ValueError):
     """A container command line that names no node, or a node it does not know."""
 
 
 def parse_arguments(argv):
-    """(global arguments, [(node name, its cli_args)]) from ``argv`` (without the program
-    name).  Raises UsageError.
+    """(global arguments, [(node name, its cli_args)], intra_process) from ``argv`` (without
+    the program name).  Raises UsageError.
     """
     global_args, nodes = [], []
     words = list(argv)
+    intra_process = False
     i = 0
     while i < len(words):
+        if words[i] == INTRA_PROCESS_FLAG and not nodes:
+            intra_process = True
+            i += 1
+            continue
         if words[i] == '--node':
             if i + 1 >= len(words):
                 raise UsageError('--node needs a node name')
@@ -60,12 +74,13 @@ def parse_arguments(argv):
         (nodes[-1][1] if nodes else global_args).append(words[i])
         i += 1
     if not nodes:
-        raise UsageError('no --node given; usage: container [--ros-args GLOBAL...] '
-                         '--node NAME [--ros-args ARGS...] [--node NAME ...]')
+        raise UsageError('no --node given; usage: container [--intra-process] '
+                         '[--ros-args GLOBAL...] --node NAME [--ros-args ARGS...] '
+                         '[--node NAME ...]')
     for _, cli_args in nodes:
         if cli_args and cli_args[0] != '--ros-args':
             cli_args.insert(0, '--ros-args')
-    return global_args, nodes
+    return global_args, nodes, intra_process
 
 
 def node_factory(name, cli_args):
@@ -79,13 +94,13 @@ def main(args=None):
     argv = list(sys.argv if args is None else args)
     program, rest = (argv[0], argv[1:]) if argv else ('container', [])
     try:
-        global_args, nodes = parse_arguments(rest)
+        global_args, nodes, intra_process = parse_arguments(rest)
     except UsageError as exc:
         print(f'[container] {exc}', file=sys.stderr, flush=True)
         return 2
     factories = [node_factory(name, cli_args) for name, cli_args in nodes]
     return run_nodes(factories, [program] + global_args,
-                     'container ' + '+'.join(name for name, _ in nodes))
+                     'container ' + '+'.join(name for name, _ in nodes), intra_process)
 
 
 if __name__ == '__main__':

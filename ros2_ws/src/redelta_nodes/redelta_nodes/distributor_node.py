@@ -179,10 +179,10 @@ class DistributorNode(ControlNode):
         self.command_sent = False       # ... and whether it was published
         self.pub = self.create_publisher(self.interface.command_type,
                                          self.interface.command_topic,
-                                         qos.control_writer(self.lockstep))
+                                         qos.control_writer(self.lockstep), intra_process=True)
         self.subscribers_ready = False
         self.create_subscription(JointState, self.state_topic, self._on_state,
-                                 qos.control(self.lockstep), raw=True)
+                                 qos.control(self.lockstep), raw=True, intra_process=True)
         self.create_subscription(MultiDOFJointTrajectory, 'reference', self._on_reference,
                                  qos.stream(self.lockstep), raw=True)
         self.create_subscription(WrenchStamped, 'wrench_feedforward', self._on_wrench,

@@ -64,7 +64,7 @@ class KinematicsNode(ControlNode):
                                                 qos.stream(self.lockstep))
         if self.lockstep:
             self.create_subscription(MultiDOFJointTrajectory, 'reference', self._on_reference,
-                                     qos.stream(self.lockstep), raw=True)
+                                     qos.stream(self.lockstep), raw=True, intra_process=True)
         else:
             self.references = self.create_polled_subscription(
                 MultiDOFJointTrajectory, 'reference', self._on_reference,

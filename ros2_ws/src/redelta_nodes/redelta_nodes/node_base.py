@@ -33,6 +33,7 @@ from rclpy.type_support import check_is_valid_msg_type
 from rosgraph_msgs.msg import Clock
 
 from .common import ERROR, OK, STEADY, WARN, ThrottledLog
+from .intra_process import LoopPublisher
 
 NS_PER_S = 1_000_000_000
 PARAMETER_TYPES = frozenset(getattr(ParameterType, k) for k in dir(ParameterType)
@@ -211,6 +212,8 @@ class ControlNode(Node):
         self.watch = None
         self.clock_rejected = 0
         self.polled = []
+        self.loop_publishers = []       # LoopPublisher: intra_process=True
+        self.loop_subscriptions = []    # (subscription, guarded callback): intra_process=True
         super().__init__(node_name, **kwargs)
         self.guard.attach(self.get_logger())
 
@@ -261,11 +264,33 @@ class ControlNode(Node):
                 status = (OK, ok)
         self.diagnostics.publish(*status, values, force=True)
 
-    def create_subscription(self, msg_type, topic, callback, qos_profile, **kwargs):
+    def create_subscription(self, msg_type, topic, callback, qos_profile, intra_process=False,
+                            **kwargs):
+        """rclpy's, with ``callback`` guarded.  ``intra_process``: a publisher of another node
+        of this process may feed it directly (:mod:`redelta_nodes.intra_process`; needs
+        ``raw=True``).
+        """
         if msg_type is Clock and not kwargs.get('raw', False):
             callback = self._checked_clock(callback)
-        return super().create_subscription(msg_type, topic, self.guard.wrap(topic, callback),
-                                           qos_profile, **kwargs)
+        if intra_process and not kwargs.get('raw', False):
+            raise ValueError('an intra-process subscription takes serialized samples: raw=True')
+        guarded = self.guard.wrap(topic, callback)
+        subscription = super().create_subscription(msg_type, topic, guarded, qos_profile,
+                                                   **kwargs)
+        if intra_process:
+            self.loop_subscriptions.append((subscription, guarded))
+        return subscription
+
+    def create_publisher(self, msg_type, topic, qos_profile, intra_process=False, **kwargs):
+        """rclpy's; with ``intra_process`` a :class:`~redelta_nodes.intra_process.LoopPublisher`
+        of serialized samples, which also feeds the subscriptions wired to it.
+        """
+        publisher = super().create_publisher(msg_type, topic, qos_profile, **kwargs)
+        if not intra_process:
+            return publisher
+        loop_publisher = LoopPublisher(publisher)
+        self.loop_publishers.append(loop_publisher)
+        return loop_publisher
 
     def create_timer(self, timer_period_sec, callback, *args, **kwargs):
         name = f'timer {getattr(callback, "__name__", "callback")}'

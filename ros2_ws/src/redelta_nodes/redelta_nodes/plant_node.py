@@ -174,12 +174,14 @@ class PlantNode(ControlNode):
         self.external_force = None
         self.clock_msg = Clock()
         self.state_pub = self.create_publisher(JointState, self.interface.state_topic,
-                                               qos.control_writer(self.lockstep))
+                                               qos.control_writer(self.lockstep),
+                                               intra_process=True)
         self.pose_pub = self.create_publisher(PoseStamped, 'platform_pose', qos.MONITOR)
         self.clock_pub = self.create_publisher(Clock, '/clock', qos.control(self.lockstep)) \
             if self.lockstep else None
         self.create_subscription(self.interface.command_type, self.command_topic,
-                                 self._on_command, qos.control(self.lockstep), raw=True)
+                                 self._on_command, qos.control(self.lockstep), raw=True,
+                                 intra_process=True)
         self.create_subscription(WrenchStamped, 'external_wrench', self._on_wrench,
                                  qos.control(self.lockstep))
         # statistics

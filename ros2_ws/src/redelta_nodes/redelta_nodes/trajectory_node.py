@@ -168,7 +168,7 @@ class TrajectoryNode(HoldSupervision, ControlNode):
         self.drops = DropCounter(self, self.diagnostics)
         self.reference_layout = reference_layout()   # published as bytes (wire)
         self.pub = self.create_publisher(MultiDOFJointTrajectory, 'reference',
-                                         qos.stream(self.lockstep))
+                                         qos.stream(self.lockstep), intra_process=True)
         self.create_subscription(PointStamped, 'goal', self._on_goal, qos.EVENTS)
         self.create_service(Trigger, 'resume', self._on_resume)
         self.origin_ns = None        # time of plan time 0
