@@ -68,8 +68,9 @@ if TYPE_CHECKING:
 
 # Equality residual under which J^T tau = W counts as realised: 1e-6 N plus 1e-10 |W|_inf
 # (for |W| up to 10^4 N that is within 2e-6 N; beyond, double precision itself limits it).
-_RESIDUAL_TOLERANCE = 1e-6
-_RESIDUAL_RELATIVE = 1e-10
+# One definition with the compiled route's, which applies the same checks.
+_RESIDUAL_TOLERANCE = distribution_kernel.RESIDUAL_ABSOLUTE
+_RESIDUAL_RELATIVE = distribution_kernel.RESIDUAL_RELATIVE
 
 
 # Wrenches beyond this multiple of the force bound are brought back to it (module docstring).
@@ -249,6 +250,7 @@ class TorqueDistributor:
                 if result is not None:
                     return result
                 compiled = False            # tried: the general route takes it
+                jacobian = given            # J(p) evaluated once (validated below as J)
         J, wrench, problem = self._validate(p, W, jacobian)
         if problem is not None:
             tau = np.zeros(self.n)
@@ -478,7 +480,8 @@ class TorqueDistributor:
         (the solver's active set kept): removes a residual such as OSQP's ~1e-9; kept only
         if it stays inside the box and helps.
         """
-        free = (tau > lb + 1e-9) & (tau < ub - 1e-9)
+        margin = distribution_kernel.FREE_MARGIN
+        free = (tau > lb + margin) & (tau < ub - margin)
         r = wrench - J.T @ tau
         delta = weighted_min_norm(J, r, np.where(free, self._d_qp, 0.0))
         if delta is None:
@@ -495,7 +498,8 @@ class TorqueDistributor:
         if tau is None:
             return None, status
         tau = np.clip(tau, lb, ub)
-        if np.max(np.abs(J.T @ tau - wrench)) > 1e-10 * (1.0 + np.max(np.abs(wrench))):
+        if np.max(np.abs(J.T @ tau - wrench)) > distribution_kernel.REFINE_RELATIVE * (
+                1.0 + np.max(np.abs(wrench))):
             tau = self._refine(J, wrench, tau, lb, ub)
         if np.max(np.abs(J.T @ tau - wrench)) > _tolerance(wrench):
             return None, status

@@ -29,6 +29,7 @@ messages).  Python does the same arithmetic in another order (numpy's matrix pro
 the two routes agree to rounding, not bit for bit.
 """
 
+import sys
 from math import isfinite
 
 import numpy as np
@@ -48,7 +49,7 @@ RESIDUAL_RELATIVE = 1e-10
 REFINE_RELATIVE = 1e-10
 # torques within this of a bound count as on it in the refinement (N m)
 FREE_MARGIN = 1e-9
-_SMALLEST_NORMAL = 2.2250738585072014e-308
+_SMALLEST_NORMAL = sys.float_info.min
 
 
 @njit(cache=True, nogil=True)
@@ -57,12 +58,6 @@ def _shortfall(J, wrench, tau):
     r = np.empty(3)
     r[0], r[1], r[2] = dual_newton._residual_vector(J, wrench, tau)
     return r
-
-
-@njit(cache=True, nogil=True)
-def _residual(J, wrench, tau):
-    """max_k |(J^T tau - W)_k| (N)."""
-    return dual_newton._residual(J, wrench, tau)
 
 
 @njit(cache=True, nogil=True)
@@ -103,7 +98,7 @@ def _refined(J, wrench, d, tau, scratch):
     candidate = np.empty(n)
     for k in range(n):
         candidate[k] = tau[k] + scratch[k]
-    after = _residual(J, wrench, candidate)
+    after = dual_newton._residual(J, wrench, candidate)
     if after < before:
         tau[:] = candidate
         return after
@@ -148,7 +143,7 @@ def distribute(J, wrench, d_closed, d_solver, lb, ub, reach, copper, newton, mul
     scratch = np.empty(n)
     if not weighted_min_norm(J, wrench, d_closed, tau):
         return GENERAL
-    residual = _residual(J, wrench, tau)
+    residual = dual_newton._residual(J, wrench, tau)
     if residual > tolerance:
         residual = _refined(J, wrench, d_closed, tau, scratch)
         if residual > tolerance:
@@ -164,7 +159,7 @@ def distribute(J, wrench, d_closed, d_solver, lb, ub, reach, copper, newton, mul
         return GENERAL
     for k in range(n):
         tau[k] = min(max(tau[k], lb[k]), ub[k])
-    residual = _residual(J, wrench, tau)
+    residual = dual_newton._residual(J, wrench, tau)
     if residual > REFINE_RELATIVE * (1.0 + peak_w):
         free = np.empty(n)
         for k in range(n):
@@ -176,7 +171,7 @@ def distribute(J, wrench, d_closed, d_solver, lb, ub, reach, copper, newton, mul
             for k in range(n):
                 candidate[k] += scratch[k]
             if _inside(candidate, lb, ub):
-                after = _residual(J, wrench, candidate)
+                after = dual_newton._residual(J, wrench, candidate)
                 if after <= residual_before:
                     tau[:] = candidate
                     residual = after
