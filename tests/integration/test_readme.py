@@ -8,12 +8,14 @@ test_bag_replay.py)."""
 import json
 import os
 import re
+import signal
 import subprocess
 import sys
 
 from conftest import REPO
 
 README = (REPO / 'README.md').read_text()
+STOP_TIMEOUT = 15.0     # s a timed-out script's processes get to stop on SIGINT
 
 
 def blocks(language):
@@ -23,10 +25,35 @@ def blocks(language):
 
 
 def bash(script, cwd, timeout):
-    """Run ``script`` in bash with every job it starts stopped at the end; its result."""
+    """Run ``script`` in bash with every job it starts stopped at the end; its result.  Past
+    ``timeout`` s the script's whole process group is stopped (SIGINT, then SIGKILL: a killed
+    bash runs no EXIT trap, and its nodes would outlive the test) and the test fails with the
+    script's output.
+    """
     script = 'trap \'kill $(jobs -p) 2>/dev/null\' EXIT\n' + script
-    return subprocess.run(['bash', '-c', script], cwd=cwd, capture_output=True, text=True,
-                          timeout=timeout)
+    proc = subprocess.Popen(['bash', '-c', script], cwd=cwd, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        out, err = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        _signal_group(proc.pid, signal.SIGINT)
+        try:
+            out, err = proc.communicate(timeout=STOP_TIMEOUT)
+        except subprocess.TimeoutExpired:
+            _signal_group(proc.pid, signal.SIGKILL)
+            out, err = proc.communicate()
+        raise AssertionError(f'the script did not end within {timeout} s:\n{out[-3000:]}'
+                             f'{err[-3000:]}') from None
+    finally:
+        _signal_group(proc.pid, signal.SIGKILL)     # a job the EXIT trap did not stop
+    return subprocess.CompletedProcess(proc.args, proc.returncode, out, err)
+
+
+def _signal_group(pgid, sig):
+    try:
+        os.killpg(pgid, sig)
+    except ProcessLookupError:
+        pass
 
 
 def setup_block():
