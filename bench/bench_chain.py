@@ -1,7 +1,8 @@
 """The node chain, lockstep and real time, in the default layout and side by side against the
 baseline (one process per node).  Lockstep at 1 kHz: the real-time factor of the default
-configuration (layout DEFAULT_LAYOUT, the demo's recording monitor) and of the baseline,
-REPEATS times each, interleaved (median, min, max), then each other layout and tuning once.
+configuration (layout DEFAULT_LAYOUT, the demo's recording monitor), of the baseline and of
+the default's processes with the plant-distributor loop over DDS (DDS_LOOP_LAYOUT), REPEATS
+times each, interleaved (median, min, max), then each other layout and tuning once.
 Real time at 500 Hz, 1 kHz (REAL_TIME_REPEATS times, the run of median p99 reported) and
 2 kHz, default and baseline interleaved, REAL_TIME_SECONDS each (LONG_REAL_TIME_SECONDS with
 --long): the state-to-command latency (the plant's joint_states publish to its receipt of
@@ -65,7 +66,9 @@ LOCKSTEP_VARIANTS = {
                                   ('plant', 'distributor', 'kinematics', 'trajectory')},
                                  RECORDED),
 }
-REPEATED = ('default', 'baseline')
+# run REPEATS times, interleaved: the default, the baseline and the default's processes with
+# the loop over DDS (what the intra-process wiring gives, on a host whose speed drifts)
+REPEATED = ('default', 'baseline', f'layout_{DDS_LOOP_LAYOUT}')
 # label -> what a variant adds to the environment of the chain's processes
 LOCKSTEP_ENV = {'async_publication': {'RMW_FASTRTPS_PUBLICATION_MODE': 'ASYNCHRONOUS'}}
 
@@ -199,8 +202,8 @@ def run(output_dir, long=False):
     # every layout computes the same commands bit for bit (the test asserts it; shown here)
     reference = lockstep['baseline_runs'][0]['commands']
     identical = {}
-    for label, figures in [('default', lockstep['default_runs'][0])] + [
-            (k, v) for k, v in lockstep.items() if isinstance(v, dict)]:
+    for label, figures in [(k, lockstep[f'{k}_runs'][0]) for k in REPEATED if k != 'baseline'] \
+            + [(k, v) for k, v in lockstep.items() if isinstance(v, dict)]:
         if figures.get('commands') is not None and not figures['overrides']:
             identical[label] = bool(np.array_equal(figures['commands'], reference,
                                                    equal_nan=True))
