@@ -31,7 +31,7 @@ def test_the_bus_runs_what_was_posted_in_order_and_after_the_posting_callback():
     assert seen == [] and bus.pending
     assert bus.drain() == 3
     assert seen == [('first', 1), ('first returned', 1), ('second', 10), ('second', 2)]
-    assert not bus.pending and bus.delivered == 3
+    assert not bus.pending
     assert bus.drain() == 0
 
 

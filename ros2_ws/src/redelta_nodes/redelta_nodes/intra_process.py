@@ -37,7 +37,6 @@ class IntraProcessBus:
     def __init__(self):
         self._queue = deque()
         self._draining = False
-        self.delivered = 0
 
     @property
     def pending(self):
@@ -64,7 +63,6 @@ class IntraProcessBus:
                 callback(data)      # guarded by its node: an input never escapes
         finally:
             self._draining = False
-            self.delivered += ran
         return ran
 
 
@@ -99,25 +97,27 @@ class LoopPublisher:
 
 
 def connect(nodes):
-    """Wire every intra-process subscription of ``nodes`` to the intra-process publisher of
-    another of ``nodes`` with the same topic and type, and destroy its DDS reader.  Returns
-    [(topic, publishing node, subscribing node)].
+    """Wire every intra-process subscription of ``nodes`` (ControlNodes) to the first
+    intra-process publisher of another of ``nodes`` with the same topic and type, and destroy
+    its DDS reader.  Returns [(topic, publishing node, subscribing node)].
     """
+    publishers = {}
+    for node in nodes:
+        for publisher in node.loop_publishers:
+            publishers.setdefault((publisher.topic_name, publisher.msg_type), []).append(
+                (node, publisher))
     wired = []
-    for publishing in nodes:
-        for publisher in getattr(publishing, 'loop_publishers', ()):
-            for subscribing in nodes:
-                if subscribing is publishing:
-                    continue
-                endpoints = getattr(subscribing, 'loop_subscriptions', [])
-                for endpoint in list(endpoints):
-                    subscription, callback = endpoint
-                    if (subscription.topic_name != publisher.topic_name
-                            or subscription.msg_type is not publisher.msg_type):
-                        continue
-                    publisher.wired.append(callback)
-                    endpoints.remove(endpoint)
-                    subscribing.destroy_subscription(subscription)
-                    wired.append((publisher.topic_name, publishing.get_name(),
-                                  subscribing.get_name()))
+    for subscribing in nodes:
+        for endpoint in list(subscribing.loop_subscriptions):
+            subscription, callback = endpoint
+            candidates = publishers.get((subscription.topic_name, subscription.msg_type), ())
+            found = next(((node, publisher) for node, publisher in candidates
+                          if node is not subscribing), None)
+            if found is None:
+                continue
+            publishing, publisher = found
+            publisher.wired.append(callback)
+            subscribing.loop_subscriptions.remove(endpoint)
+            subscribing.destroy_subscription(subscription)
+            wired.append((publisher.topic_name, publishing.get_name(), subscribing.get_name()))
     return wired
