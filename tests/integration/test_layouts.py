@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from conftest import CONFIG
 from ros_support import REAL_TIME_OVERRIDES, REAL_TIME_RATE
-from test_chain import check_clean, run_chain, torques_within_limits
+from test_chain import TASK, check_clean, plan_for, run_chain, torques_within_limits
 
 from redelta_bringup.chain import INTRA_PROCESS_LAYOUTS, LAYOUTS
 
@@ -86,15 +86,10 @@ def test_the_wired_loop_over_ros2_control_commands_the_joint_command_torques(
 @pytest.mark.parametrize('layout', sorted(INTRA_PROCESS_LAYOUTS))
 def test_real_time_wired_loop_answers_every_state_with_its_stamp(tmp_path, layout):
     from redelta_bringup.chain import ChainRun, chain_specs
-    from redelta_core import load_robot
-    from redelta_core.trajectory import load_task, plan_task
-    robot_path = CONFIG / 'robots' / '4n-3.yaml'
-    task_path = CONFIG / 'tasks' / 'pick_and_place.yaml'
-    robot = load_robot(robot_path)
-    plan = plan_task(robot, load_task(task_path))
+    robot, plan = plan_for('4n-3')
     rate, seconds = REAL_TIME_RATE, 4.0
-    specs = chain_specs(CONFIG, str(robot_path), str(task_path), cycles=20, start=plan.start,
-                        lockstep=False, rate=rate, extra=REAL_TIME_OVERRIDES)
+    specs = chain_specs(CONFIG, str(CONFIG / 'robots' / '4n-3.yaml'), str(TASK), cycles=20,
+                        start=plan.start, lockstep=False, rate=rate, extra=REAL_TIME_OVERRIDES)
     run = ChainRun(specs, robot.n, int(seconds * rate), tmp_path / 'logs', rate=rate,
                    lockstep=False, joint_names=robot.joint_names, layout=layout)
     run.run(timeout=120.0)
