@@ -12,14 +12,16 @@ kinematics node provides it).  Cases:
   qp_overload QP with W x 4: part of the samples exceed the torque box (best effort)
   qp_with_ik  as qp but solve(p, W) computes J(p) itself (adds robot.jacobian)
 The qp cases use the default QP solver, dual_newton (Newton's method on the 3-D dual,
-compiled and warm-started, with DAQP where it does not converge), and the compiled route:
-the closed form and the dual Newton with the checks between them in one compiled call
-(redelta_core.distribution_kernel); qp_python_route and qp_preload_python_route repeat qp
-and qp_preload with that route off (the same steps in Python around the kernels, as before
-it existed), side by side.  Each *_daqp case repeats
-the case with DAQP alone (exact active set) and each *_osqp with OSQP (warm-started ADMM),
-side by side.  ``routes`` counts which route answered each solve.
-solve_time is the wall time measured by the distributor (time.perf_counter) per call.
+compiled and warm-started, then the compiled best effort of redelta_core.best_effort, and
+DAQP where neither answers), and the compiled route: the closed form, the dual Newton and
+the best effort with the checks between them in one compiled call
+(redelta_core.distribution_kernel); qp_python_route, qp_preload_python_route and
+qp_overload_python_route repeat qp, qp_preload and qp_overload with that route off (the
+same steps in Python around the kernels, DAQP's two stages for the best effort, as before
+it existed), side by side.  Each *_daqp case repeats the case with DAQP alone (exact active
+set) and each *_osqp with OSQP (warm-started ADMM), side by side.  ``routes`` counts which
+route answered each solve.  solve_time is the wall time measured by the distributor
+(time.perf_counter) per call.
 """
 
 import gc
@@ -70,8 +72,8 @@ def _run_case(robot, pos, wrench, jac, use_jacobian=True, compiled_route=True, *
         for k in range(len(pos)):
             res = dist.solve(pos[k], wrench[k], jacobian=jac[k] if use_jacobian else None)
             times[k] = res.solve_time
-            through_solver += res.solver in ('dual_newton', 'daqp', 'osqp', 'best_effort',
-                                             'fallback')
+            through_solver += res.solver in ('dual_newton', 'daqp', 'osqp', 'active_set',
+                                             'best_effort', 'fallback')
             statuses[res.status.value] = statuses.get(res.status.value, 0) + 1
             routes[res.solver] = routes.get(res.solver, 0) + 1
         wall = time.perf_counter() - wall
@@ -110,6 +112,8 @@ def run(output_dir):
                                          method='qp'),
             'qp_preload_python_route': _run_case(robot, pos, wrench, jac, compiled_route=False,
                                                  method='qp', preload=preload),
+            'qp_overload_python_route': _run_case(robot, pos, 4.0 * wrench, jac,
+                                                  compiled_route=False, method='qp'),
             'qp_daqp': _run_case(robot, pos, wrench, jac, method='qp', qp_solver='daqp'),
             'qp_preload_daqp': _run_case(robot, pos, wrench, jac, method='qp', preload=preload,
                                          qp_solver='daqp'),
@@ -140,7 +144,7 @@ def run(output_dir):
         for c in ('qp_daqp', 'qp_preload_daqp', 'qp_overload_daqp'))
     results['qp_p99_us_worst_case_python_route'] = max(
         cases[c]['p99_us'] for cases in results['cases'].values()
-        for c in ('qp_python_route', 'qp_preload_python_route'))
+        for c in ('qp_python_route', 'qp_preload_python_route', 'qp_overload_python_route'))
     results['qp_p99_us_worst_case_osqp'] = max(
         cases[c]['p99_us'] for cases in results['cases'].values()
         for c in ('qp_osqp', 'qp_preload_osqp', 'qp_overload_osqp'))

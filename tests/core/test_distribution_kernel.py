@@ -94,11 +94,12 @@ def test_what_the_kernel_hands_back_leaves_the_warm_start_alone(robot):
     dist = TorqueDistributor(robot)
     J, _ = next(samples(robot, 1, 3))
     start = np.array([0.25, -0.5, 2.0])
-    for W in (J.T @ (robot.torque_max * 3.0),               # beyond the box
-              np.array([np.nan, 0.0, 0.0]), np.array([np.inf, 1.0, 0.0])):
+    for W, expected in ((J.T @ (robot.torque_max * 3.0), kernel.BEST_EFFORT),
+                        (np.array([np.nan, 0.0, 0.0]), kernel.GENERAL),
+                        (np.array([np.inf, 1.0, 0.0]), kernel.GENERAL)):
         multipliers = start.copy()
         route, _ = _call(dist, J, W, multipliers, True)
-        assert route == kernel.GENERAL
+        assert route == expected
         np.testing.assert_array_equal(multipliers, start)
     bad = J.copy()
     bad[0, 1] = np.nan
@@ -155,7 +156,11 @@ def test_any_float_array_type_gives_the_same_answer():
 
 def test_the_compiled_and_the_python_route_answer_a_sequence_alike(robot):
     """A warm-started sequence along a path, with a band: the two routes take the same
-    steps (same solver named, same status) and agree to rounding."""
+    steps (same solver named, same status; the compiled active set where the Python route
+    calls DAQP) and agree to rounding, except on the best effort: DAQP's proximal least
+    squares, the Python route's, ends up to about 1e-5 N short of the bounded least-squares
+    force (test_best_effort holds the compiled one to scipy's BVLS at rounding), so there
+    the compiled residual is no larger, and the torques agree to DAQP's accuracy."""
     rng = np.random.default_rng(12)
     preload = preload_for(robot, rng) if robot.n > 3 else None
     compiled = TorqueDistributor(robot, preload=preload)
@@ -168,9 +173,15 @@ def test_the_compiled_and_the_python_route_answer_a_sequence_alike(robot):
         J = robot.jacobian(p)
         W = robot.gravity_wrench(p) + rng.normal(size=3) * 5.0
         got, expected = compiled.solve(p, W, J), python.solve(p, W, J)
-        assert (got.solver, got.status) == (expected.solver, expected.status)
+        solver = 'daqp' if got.solver == 'active_set' else got.solver
+        assert (solver, got.status) == (expected.solver, expected.status)
+        accuracy = 1e-10
+        if got.solver == 'best_effort':
+            accuracy = 1e-5
+            assert np.linalg.norm(got.residual) <= (np.linalg.norm(expected.residual)
+                                                    + 1e-12 * (1 + np.abs(W).max()))
         np.testing.assert_allclose(got.tau, expected.tau, rtol=0,
-                                   atol=1e-10 * (1 + np.abs(expected.tau).max()))
+                                   atol=accuracy * (1 + np.abs(expected.tau).max()))
 
 
 def test_pinv_on_the_compiled_route_is_the_minimum_norm(robot):

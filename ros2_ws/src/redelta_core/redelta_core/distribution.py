@@ -33,15 +33,17 @@ whatever that call does not realise exactly goes the general route below, in Pyt
 Best effort: when W cannot be realised inside the box the result is lexicographic: first the
 torques inside the box that minimise |J^T tau - W|^2 (the force achieved, F* = J^T tau, is
 unique since the objective is strictly convex in F), then, among those, the one minimising
-tau^T H tau.  A wrench beyond 1e6 times the largest force the working actuators can produce,
-b = sum_i max_j |J_ij| max(|torque_min_i|, |torque_max_i|) (so |J^T tau|_inf <= b inside the
-limits), is first brought back along its own direction to that distance D = 1e6 b: the
-solver, whose tolerances are relative to the data (OSQP cannot even represent bounds beyond
-1e30), never sees the raw number, and the result no longer depends on the magnitude.  The
-least-squares optimum at distance D pushes along W within |F|_max^2 / (2 D) <= 1.5e-6 b of
-the most the torque box allows (the limit as the distance grows).  'pinv' does the same only
-where its minimum-norm torques would overflow: its saturated result depends on the direction
-of W alone.
+tau^T H tau.  With the default solver it is compiled too (:mod:`.best_effort`: an active-set
+bounded least squares, answering where stage 2 has a single candidate or, for n = 4, a
+segment); the rest goes to DAQP's two stages.  A wrench beyond 1e6 times the largest force the
+working actuators can produce, b = sum_i max_j |J_ij| max(|torque_min_i|, |torque_max_i|) (so
+|J^T tau|_inf <= b inside the limits), is first brought back along its own direction to that
+distance D = 1e6 b: the solver, whose tolerances are relative to the data (OSQP cannot even
+represent bounds beyond 1e30), never sees the raw number, and the result no longer depends on
+the magnitude.  The least-squares optimum at distance D pushes along W within |F|_max^2 / (2 D)
+<= 1.5e-6 b of the most the torque box allows (the limit as the distance grows).  'pinv' does
+the same only where its minimum-norm torques would overflow: its saturated result depends on
+the direction of W alone.
 
 Never raises inside :meth:`TorqueDistributor.solve` for bad numbers: the returned torques are
 always finite and inside [torque_min, torque_max] (disabled actuators exactly 0), and the
@@ -74,11 +76,17 @@ _RESIDUAL_RELATIVE = distribution_kernel.RESIDUAL_RELATIVE
 
 
 # Wrenches beyond this multiple of the force bound are brought back to it (module docstring).
-_FAR = 1e6
+_FAR = distribution_kernel.FAR
 
 
 def _tolerance(wrench):
     return _RESIDUAL_TOLERANCE + _RESIDUAL_RELATIVE * float(np.max(np.abs(wrench)))
+
+
+def _beyond_message(wrench, residual):
+    w0, w1, w2 = wrench.tolist()
+    return (f'W = [{w0:.6g}, {w1:.6g}, {w2:.6g}] N is beyond the torque box: least-squares '
+            f'best effort, residual {residual:.6g} N')
 
 
 def _float_array(value, shape):
@@ -274,9 +282,10 @@ class TorqueDistributor:
     def _solve_compiled(self, jacobian, W, start):
         """One compiled call (:mod:`.distribution_kernel`) for float arrays J (n, 3) and
         W (3,): the result when the qp's closed form or dual Newton realises W with no
-        rate/preload conflict, or pinv's minimum norm within the limits; None for everything
-        else, which the general route then handles (validation and its messages, DAQP or
-        OSQP, the best effort, pinv's scaling).
+        rate/preload conflict, or its compiled best effort answers a W beyond the box, or
+        pinv's minimum norm within the limits; None for everything else, which the general
+        route then handles (validation and its messages, DAQP or OSQP, the best effort the
+        kernel leaves, pinv's scaling).
         """
         solver = self._solver
         if self.method == 'pinv':
@@ -299,12 +308,21 @@ class TorqueDistributor:
             solver.warm if newton else False, DUAL_NEWTON_ITERATIONS, tau, out)
         if route == distribution_kernel.GENERAL:
             return None
+        status, message = DistributionStatus.OK, ''
         if route == distribution_kernel.DUAL_NEWTON:
             solver.answered()
             name = solver.name
+        elif route == distribution_kernel.ACTIVE_SET:
+            solver.reset()                  # the dual Newton found no optimum for this W
+            name = 'active_set'
+        elif route == distribution_kernel.BEST_EFFORT:
+            solver.reset()
+            status, name = DistributionStatus.SATURATED, 'best_effort'
+            r0, r1, r2 = out[:3].tolist()
+            message = _beyond_message(W, max(abs(r0), abs(r1), abs(r2)))
         self._tau_prev = tau
-        return DistributionResult(tau, DistributionStatus.OK, out[:3],
-                                  time.perf_counter() - start, float(out[3]), '', name)
+        return DistributionResult(tau, status, out[:3], time.perf_counter() - start,
+                                  float(out[3]), message, name)
 
     def _validate(self, p, W, jacobian):
         """(J, W, None) or (None, None, reason) for malformed or non-finite input."""
@@ -467,9 +485,7 @@ class TorqueDistributor:
             status = DistributionStatus.INFEASIBLE
         elif residual > _tolerance(wrench):
             status = DistributionStatus.SATURATED
-            shown = ', '.join(f'{w:.6g}' for w in wrench.tolist())
-            messages.insert(0, f'W = [{shown}] N is beyond the torque box: least-squares '
-                               f'best effort, residual {residual:.6g} N')
+            messages.insert(0, _beyond_message(wrench, residual))
         else:
             # W is realised; ``solver`` still tells which route got there.
             status, messages = DistributionStatus.OK, []

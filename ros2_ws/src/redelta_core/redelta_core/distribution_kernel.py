@@ -1,7 +1,8 @@
 # Copyright 2026 The redelta authors
 # SPDX-License-Identifier: Apache-2.0
-"""The torque distribution's common case in one compiled call (numba): the exact closed form
-and, where a bound is active, Newton's method on the dual, with the checks of
+"""The torque distribution's common cases in one compiled call (numba): the exact closed form,
+where a bound is active Newton's method on the dual, and for a wrench beyond the torque box
+the lexicographic best effort, with the checks of
 :class:`redelta_core.distribution.TorqueDistributor` between them.
 
     minimise tau^T H tau   subject to  J^T tau = W,  lb <= tau <= ub
@@ -14,19 +15,26 @@ the one :meth:`TorqueDistributor._solve_qp` takes, step for step:
    (:func:`redelta_core.closed_form.adjugate`), refined once when J^T tau* misses W by more
    than the tolerance 1e-6 N + 1e-10 max |W|;
 2. tau* inside the box: it is the optimum (KKT with no active bound): CLOSED_FORM;
-3. else, with max |W| within the force bound sum_i max_j |J_ij| max(|lb_i|, |ub_i|):
+3. else, with max |W| within the force bound b = sum_i max_j |J_ij| max(|lb_i|, |ub_i|):
    :func:`redelta_core.dual_newton.solve_scaled`, warm-started, its torques clipped to the
    box and refined on the free set when J^T tau misses W by more than 1e-10 (1 + max |W|):
-   DUAL_NEWTON when the equality then holds to the tolerance.
+   DUAL_NEWTON when the equality then holds to the tolerance;
+4. where the dual Newton does not converge, or max |W| > b: the best effort of
+   :mod:`redelta_core.best_effort` (W brought back along its direction to FAR b when beyond
+   it), when it certifies its answer as the lexicographic optimum: BEST_EFFORT where J^T tau
+   misses W by more than the tolerance (W is beyond the box), ACTIVE_SET where it realises W
+   (a W the dual Newton did not reach, such as one near the edge of what the box realises:
+   the lexicographic optimum is then the main QP's).  The caller's warm start is to be
+   dropped after either, as the general route drops it.
 
 The minimum-norm method ('pinv') takes steps 1 and 2 with D = 1 on the working arms and the
 torque limits as the box: its torques need no scaling there.
 
-Everything else (a rank test that fails, an overflow, a W beyond the box, Newton's method
-not converging, non-finite input) returns GENERAL without touching the warm start: the
-caller's Python route then handles the call as it always did (DAQP, the best effort, the
-messages).  Python does the same arithmetic in another order (numpy's matrix products), so
-the two routes agree to rounding, not bit for bit.
+Everything else (a rank test that fails, an overflow, a best effort it cannot certify,
+non-finite input) returns GENERAL without touching the warm start: the caller's Python route
+then handles the call as it always did (DAQP, the best effort, the messages).  Python does the
+same arithmetic in another order (numpy's matrix products), so the two routes agree to
+rounding, not bit for bit.
 """
 
 import sys
@@ -35,12 +43,14 @@ from math import isfinite
 import numpy as np
 from numba import njit
 
-from . import dual_newton
+from . import best_effort, dual_newton
 from .linalg3 import RANK_TOLERANCE
 
 CLOSED_FORM = 0
 DUAL_NEWTON = 1
 GENERAL = 2
+BEST_EFFORT = 3
+ACTIVE_SET = 4
 
 # the distributor's equality tolerance, 1e-6 N + 1e-10 max |W| (distribution.py)
 RESIDUAL_ABSOLUTE = 1e-6
@@ -49,6 +59,10 @@ RESIDUAL_RELATIVE = 1e-10
 REFINE_RELATIVE = 1e-10
 # torques within this of a bound count as on it in the refinement (N m)
 FREE_MARGIN = 1e-9
+# a W beyond this multiple of the force bound is brought back along its direction to it
+FAR = 1e6
+# steps of the best effort's active-set method (each holds or frees one torque)
+BEST_EFFORT_ITERATIONS = 50
 _SMALLEST_NORMAL = sys.float_info.min
 
 
@@ -120,10 +134,12 @@ def distribute(J, wrench, d_closed, d_solver, lb, ub, reach, copper, newton, mul
     (n,) gets the torques.  d_closed (n,): 1 / h_i, 0 for a disabled arm (the closed form);
     d_solver (n,): 1 / h_i for every arm (the dual Newton: a disabled arm has lb = ub = 0);
     reach (n,) N m: max(|torque_min_i|, |torque_max_i|), 0 for a disabled arm; ``newton``:
-    whether the dual Newton may answer (otherwise an active bound returns GENERAL);
+    whether the dual Newton and the best effort may answer (otherwise an active bound
+    returns GENERAL);
     ``multipliers`` (3,) and ``warm``: the dual Newton's warm start, updated only when it
     answered.  ``out`` (4,) gets J^T tau - W (3) N and the copper loss sum_i copper_i
-    tau_i^2 (W, copper (n,) = R_i / k_i^2).  Returns CLOSED_FORM, DUAL_NEWTON or GENERAL.
+    tau_i^2 (W, copper (n,) = R_i / k_i^2).  Returns CLOSED_FORM, DUAL_NEWTON, BEST_EFFORT,
+    ACTIVE_SET or GENERAL.
     """
     n = J.shape[0]
     peak_w = 0.0
@@ -151,12 +167,16 @@ def distribute(J, wrench, d_closed, d_solver, lb, ub, reach, copper, newton, mul
     if _inside(tau, lb, ub):
         _summary(J, wrench, copper, tau, out)
         return CLOSED_FORM
-    if not newton or peak_w > bound:
+    if not newton:
         return GENERAL
+    if peak_w > bound:
+        return _best_effort(J, wrench, d_solver, lb, ub, copper, peak_w, bound, tolerance,
+                            tau, out)
     start = multipliers.copy()
     if dual_newton.solve_scaled(J, wrench, d_solver, lb, ub, start, warm, tau,
                                 iterations) != dual_newton.OK:
-        return GENERAL
+        return _best_effort(J, wrench, d_solver, lb, ub, copper, peak_w, bound, tolerance,
+                            tau, out)
     for k in range(n):
         tau[k] = min(max(tau[k], lb[k]), ub[k])
     residual = dual_newton._residual(J, wrench, tau)
@@ -180,6 +200,25 @@ def distribute(J, wrench, d_closed, d_solver, lb, ub, reach, copper, newton, mul
     multipliers[:] = start
     _summary(J, wrench, copper, tau, out)
     return DUAL_NEWTON
+
+
+@njit(cache=True, nogil=True)
+def _best_effort(J, wrench, d, lb, ub, copper, peak_w, bound, tolerance, tau, out):
+    """Step 4 of the module docstring from the torques in ``tau`` (the closed form or the
+    dual Newton's last iterate, clipped): BEST_EFFORT, ACTIVE_SET or GENERAL.
+    """
+    target = wrench
+    if peak_w > FAR * bound:
+        target = np.empty(3)
+        for k in range(3):
+            target[k] = (wrench[k] / peak_w) * (FAR * bound)    # in this order: no underflow
+    if best_effort.solve_scaled(J, target, d, lb, ub, tau,
+                                BEST_EFFORT_ITERATIONS) != best_effort.OK:
+        return GENERAL
+    _summary(J, wrench, copper, tau, out)
+    if dual_newton._residual(J, wrench, tau) <= tolerance:
+        return ACTIVE_SET               # W is realised: the answer is the main QP's optimum
+    return BEST_EFFORT
 
 
 @njit(cache=True, nogil=True)

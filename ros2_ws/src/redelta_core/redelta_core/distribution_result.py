@@ -28,7 +28,9 @@ class DistributionResult:
     solve_time: s, wall time of the call (time.perf_counter).  copper_loss: W,
     sum R_i (tau_i / k_i)^2.  message: '' when OK, else the reason.
     solver: which route produced tau: 'pinv', 'closed_form', the QP solver that answered
-    ('dual_newton', 'daqp' or 'osqp'), 'best_effort', 'fallback' or 'none' (invalid input).
+    ('dual_newton', 'daqp' or 'osqp'; 'active_set': the compiled active set of
+    :mod:`redelta_core.best_effort`, for a W the dual Newton did not reach), 'best_effort',
+    'fallback' or 'none' (invalid input).
     """
 
     tau: np.ndarray

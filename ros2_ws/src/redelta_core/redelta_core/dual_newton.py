@@ -199,6 +199,36 @@ def solve_box_qp(J, wrench, d, lb, ub, multipliers, warm, tau, max_iterations):
 
 
 @njit(cache=True, nogil=True)
+def scaled_problem(J, wrench, lb, ub):
+    """(ok, e, J 2^-e, W 2^-e): J (n, 3) and W (3,) scaled by the power of two that brings
+    max |J_ij| into [0.5, 1), by exponent (no rounding added).  ok is False, and the arrays
+    unset, for a non-finite J or W, a J = 0 or a box with lb > ub.
+    """
+    n = J.shape[0]
+    scaled_j = np.empty((n, 3))
+    scaled_w = np.empty(3)
+    peak = 0.0
+    for i in range(n):
+        if not lb[i] <= ub[i]:
+            return False, 0, scaled_j, scaled_w
+        for k in range(3):
+            if not isfinite(J[i, k]):
+                return False, 0, scaled_j, scaled_w
+            peak = max(peak, abs(J[i, k]))
+    for k in range(3):
+        if not isfinite(wrench[k]):
+            return False, 0, scaled_j, scaled_w
+    if peak == 0.0:
+        return False, 0, scaled_j, scaled_w
+    exponent = frexp(peak)[1]
+    for k in range(3):
+        scaled_w[k] = ldexp(wrench[k], -exponent)
+        for i in range(n):
+            scaled_j[i, k] = ldexp(J[i, k], -exponent)
+    return True, exponent, scaled_j, scaled_w
+
+
+@njit(cache=True, nogil=True)
 def solve_scaled(J, wrench, d, lb, ub, multipliers, warm, tau, max_iterations):
     """:func:`solve_box_qp` on J and W scaled by the power of two 2^-e that brings max |J_ij|
     into [0.5, 1) (as :func:`redelta_core.qp_solvers.power_of_two_scaled`: the same
@@ -206,29 +236,12 @@ def solve_scaled(J, wrench, d, lb, ub, multipliers, warm, tau, max_iterations):
     ``multipliers`` are those of the unscaled problem (lambda' = 2^e lambda).  Returns
     NOT_CONVERGED at once for non-finite J or W or a box with lb > ub.
     """
-    n = J.shape[0]
-    peak = 0.0
-    for i in range(n):
-        if not lb[i] <= ub[i]:
-            return NOT_CONVERGED
-        for k in range(3):
-            if not isfinite(J[i, k]):
-                return NOT_CONVERGED
-            peak = max(peak, abs(J[i, k]))
-    for k in range(3):
-        if not isfinite(wrench[k]):
-            return NOT_CONVERGED
-    if peak == 0.0:
+    ok, exponent, scaled_j, scaled_w = scaled_problem(J, wrench, lb, ub)
+    if not ok:
         return NOT_CONVERGED
-    exponent = frexp(peak)[1]
-    scaled_j = np.empty((n, 3))
-    scaled_w = np.empty(3)
     start = np.empty(3)
     for k in range(3):
-        scaled_w[k] = ldexp(wrench[k], -exponent)
         start[k] = ldexp(multipliers[k], exponent)
-        for i in range(n):
-            scaled_j[i, k] = ldexp(J[i, k], -exponent)
     status = solve_box_qp(scaled_j, scaled_w, d, lb, ub, start, warm, tau, max_iterations)
     if status == OK:
         for k in range(3):
