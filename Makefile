@@ -28,6 +28,7 @@ $(BUILD_STAMP): $(VENV_STAMP) $(WS_SOURCES)
 	  > /dev/null 2> build-stderr.log || { cat build-stderr.log; exit 1; }
 	@rm -f $(WS)/build-stderr.log
 	$(ENV) python -m redelta_core.kernel_cache config/robots/4n-3.yaml
+	$(ENV) python -c 'from redelta_nodes.rolling_window import warm_up; warm_up()'
 	@# `redelta ...` on PATH once the venv is active (ros2 run redelta_core redelta in full ROS).
 	@ln -sf ../../$(WS)/install/redelta_core/lib/redelta_core/redelta $(VENV)/bin/redelta
 	@touch $@

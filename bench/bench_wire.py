@@ -5,7 +5,11 @@ distributor's answer to a state, without the work): two nodes in one process or 
 EventsExecutor or SingleThreadedExecutor, samples as message objects or as bytes, and
 between two processes over Fast DDS's shared-memory or UDP transport alone.  The chain
 pays these per step: its layouts (one process per node, or shared processes) and the raw
-per-step topics come from these figures (docs/nodes.md, "Process layouts")."""
+per-step topics come from these figures (docs/nodes.md, "Process layouts").  Also what one
+diagnostics report costs the plant and the distributor per timing series: p50 and p99 of a
+WINDOW-sample window after REPORT_SAMPLES new samples (0.5 s at 1 kHz), by
+redelta_nodes.rolling_window against numpy.percentile of the window, interleaved, median of
+REPEATS (the report runs in the control loop's thread)."""
 
 import os
 import subprocess
@@ -22,6 +26,7 @@ NUMBER = 500
 NAMES = ['arm_1', 'arm_2', 'arm_3', 'arm_4']
 PING_PONG = Path(__file__).resolve().parent / 'ping_pong.py'
 TRANSPORTS = ('SHM', 'UDPv4')
+REPORT_SAMPLES = 500
 
 
 def _codec_cases():
@@ -88,8 +93,36 @@ def _ping_pong(processes, executor, raw, env):
     return figures
 
 
+def _diagnostics_window():
+    from redelta_nodes.plant_node import WINDOW
+    from redelta_nodes.rolling_window import RollingWindow, warm_up
+    warm_up()
+    rng = np.random.default_rng(0)
+    window = RollingWindow(WINDOW)
+    for value in rng.exponential(1e-3, 2 * WINDOW).tolist():
+        window.add(value)
+    window.percentiles(50, 99)
+    fresh = rng.exponential(1e-3, REPORT_SAMPLES).tolist()
+    rolling, full = [], []
+    for _ in range(REPEATS):
+        for times, query in ((rolling, lambda: window.percentiles(50, 99)),
+                             (full, lambda: np.percentile(window.values(), [50, 99]))):
+            spent = 0.0
+            for _ in range(20):
+                for value in fresh:
+                    window.add(value)
+                started = time.perf_counter()
+                query()
+                spent += time.perf_counter() - started
+            times.append(spent / 20)
+    return {'window': WINDOW, 'new_samples_per_report': REPORT_SAMPLES,
+            'rolling_window_us': float(np.median(rolling) * 1e6),
+            'numpy_percentile_us': float(np.median(full) * 1e6),
+            'ratio': float(np.median(full) / np.median(rolling))}
+
+
 def run(output_dir):
-    result = {'codecs': _codec_cases()}
+    result = {'codecs': _codec_cases(), 'diagnostics_window': _diagnostics_window()}
     from redelta_bringup.chain import isolate_ros_environment
     env = isolate_ros_environment(dict(os.environ))
     cases = {}

@@ -63,8 +63,10 @@ from .command_interface import CommandInterface, interface_specs
 from .common import (DEFAULT_NAMESPACE, ERROR, STEADY, WARN, Diagnostics, DropCounter,
                      ThrottledLog, executor_spec, run_node)
 from .conversions import MessageError, loop_residual_problem, stamp_problem
+from . import rolling_window
 from .node_base import ControlNode, PublisherWatch
 from .parameters import ParameterSet, Spec, StartupError, load_robot_parameter, one_of
+from .rolling_window import RollingWindow
 from .stamp_buffer import StampBuffer
 from .wire import JOINT_FIELDS, ReferenceInput, WrenchInput
 
@@ -187,9 +189,10 @@ class DistributorNode(ControlNode):
                                  qos.stream(self.lockstep), raw=True)
         self.create_subscription(WrenchStamped, 'wrench_feedforward', self._on_wrench,
                                  qos.stream(self.lockstep), raw=True)
-        self.solve_times = np.zeros(WINDOW)
-        self.compute_times = np.zeros(WINDOW)      # s, state in to command out, publish included
-        self.publish_times = np.zeros(WINDOW)      # s, of which the command's publish
+        rolling_window.warm_up()
+        self.solve_times = RollingWindow(WINDOW)
+        self.compute_times = RollingWindow(WINDOW)  # s, state in to command out, publish included
+        self.publish_times = RollingWindow(WINDOW)  # s, of which the command's publish
         self.steps = 0
         self.status_counts = {s.value: 0 for s in DistributionStatus}
         self.last_result = None
@@ -423,7 +426,7 @@ class DistributorNode(ControlNode):
         result = self.distributor.solve(state.position, wrench, state.jacobian)
         tau = result.tau
         self.last_result = result
-        self.solve_times[self.steps % WINDOW] = result.solve_time
+        self.solve_times.add(result.solve_time)
         self.steps += 1
         self.status_counts[result.status.value] += 1
         dt = 0.0 if self.last_stamp is None else (ns - self.last_stamp) * 1e-9
@@ -436,8 +439,8 @@ class DistributorNode(ControlNode):
             self.pub.publish(self.command)
         self.last_command = (ns, tau)
         done = time.perf_counter()
-        self.compute_times[(self.steps - 1) % WINDOW] = done - started
-        self.publish_times[(self.steps - 1) % WINDOW] = done - published
+        self.compute_times.add(done - started)
+        self.publish_times.add(done - published)
         if result.status in (DistributionStatus.INFEASIBLE, DistributionStatus.INVALID_INPUT):
             self.log('distribution', f'distribution {result.status.value}: {result.message}')
         return True
@@ -453,19 +456,19 @@ class DistributorNode(ControlNode):
 
     # ------------------------------------------------------------------ status
     def _values(self):
-        k = min(self.steps, WINDOW)
-        times = self.solve_times[:k] * 1e6
+        k = len(self.solve_times)
+        solve_p50, solve_p99 = self.solve_times.percentiles(50, 99)
         res = self.last_result
         values = {
             'method': self.params['method'], 'weighting': self.params['weighting'],
             'steps': self.steps,
             'status': res.status.value if res else 'none',
             'message': res.message if res else '',
-            'solve_time_p50_us': f'{np.percentile(times, 50):.1f}' if k else 'nan',
-            'solve_time_p99_us': f'{np.percentile(times, 99):.1f}' if k else 'nan',
-            'compute_time_p50_us': f'{np.percentile(self.compute_times[:k], 50) * 1e6:.1f}'
+            'solve_time_p50_us': f'{solve_p50 * 1e6:.1f}' if k else 'nan',
+            'solve_time_p99_us': f'{solve_p99 * 1e6:.1f}' if k else 'nan',
+            'compute_time_p50_us': f'{self.compute_times.percentiles(50)[0] * 1e6:.1f}'
             if k else 'nan',
-            'publish_time_p50_us': f'{np.percentile(self.publish_times[:k], 50) * 1e6:.1f}'
+            'publish_time_p50_us': f'{self.publish_times.percentiles(50)[0] * 1e6:.1f}'
             if k else 'nan',
             'saturated_steps': self.status_counts['saturated'],
             'infeasible_steps': self.status_counts['infeasible'],

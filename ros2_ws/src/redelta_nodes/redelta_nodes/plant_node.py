@@ -51,9 +51,11 @@ from .command_interface import CommandInterface, interface_specs
 from .common import (DEFAULT_NAMESPACE, ERROR, OK, STEADY, WARN, Diagnostics, DropCounter,
                      ThrottledLog, executor_spec, run_node)
 from .conversions import MessageError, ns_to_stamp, read_wrench, stamp_problem
+from . import rolling_window
 from .node_base import ControlNode, PublisherWatch
 from .parameters import (ParameterSet, Spec, StartupError, finite_vector,
                          load_robot_parameter, one_of)
+from .rolling_window import RollingWindow
 from .wire import pose_layout, split_stamp
 
 NS = 1_000_000_000
@@ -185,19 +187,18 @@ class PlantNode(ControlNode):
         self.create_subscription(WrenchStamped, 'external_wrench', self._on_wrench,
                                  qos.control(self.lockstep))
         # statistics
-        self.step_walls = np.zeros(WINDOW)
-        self.step_computes = np.zeros(WINDOW)
-        self.publish_times = np.zeros(WINDOW)   # s, the publishes of a step's state
-        self.latencies = np.zeros(WINDOW)
-        self.latency_count = 0
+        rolling_window.warm_up()
+        self.step_walls = RollingWindow(WINDOW)
+        self.step_computes = RollingWindow(WINDOW)
+        self.publish_times = RollingWindow(WINDOW)     # s, the publishes of a step's state
+        self.latencies = RollingWindow(WINDOW)
         self.latency_max = 0.0
         # real time: when each recent state was published (time.time_ns), by step modulo
         # PUBLISHED_KEPT, for the latency of the command that answers it
         self.published_at = [(None, 0)] * PUBLISHED_KEPT
         self.answered_states = 0        # real time: states answered before the next tick
         self.unanswered_states = 0      # ... and those whose answer came later or never
-        self.tick_lateness = np.zeros(WINDOW)
-        self.ticks = 0
+        self.tick_lateness = RollingWindow(WINDOW)
         self.missed_deadlines = 0
         self.time_slips = 0
         self.rt_origin = None           # real time: system-clock ns of simulated time 0
@@ -296,8 +297,7 @@ class PlantNode(ControlNode):
                 if ns is not None and self.rt_origin is not None else (None, 0)
             if stamp == ns and ns != self.newest_command_ns:
                 latency = (now - published) * 1e-9
-                self.latencies[self.latency_count % WINDOW] = latency
-                self.latency_count += 1
+                self.latencies.add(latency)
                 self.latency_max = max(self.latency_max, latency)
             self.newest_command_ns = ns
             self.safe.accept(tau, time.monotonic())
@@ -310,13 +310,13 @@ class PlantNode(ControlNode):
         step_wall = wall - self.published_wall
         if self.first_wall is None:
             self.first_wall, self.first_step = wall, self.sim.steps
-        self.step_walls[self.sim.steps % WINDOW] = step_wall
+        self.step_walls.add(step_wall)
         if step_wall > self.dt_ns / NS:
             self.missed_deadlines += 1
         self._step(tau)
         self._publish_state()
         self.last_step_wall = time.perf_counter()
-        self.step_computes[(self.sim.steps - 1) % WINDOW] = self.last_step_wall - wall
+        self.step_computes.add(self.last_step_wall - wall)
 
     def _step(self, tau):
         if self.scheduled is not None and self.scheduled[0] not in self.sim.failed.nonzero()[0]:
@@ -361,7 +361,7 @@ class PlantNode(ControlNode):
             ns_to_stamp(ns, self.clock_msg.clock)
             self.clock_pub.publish(self.clock_msg)
         self.pose_pub.publish(pose)
-        self.publish_times[self.sim.steps % WINDOW] = time.perf_counter() - self.published_wall
+        self.publish_times.add(time.perf_counter() - self.published_wall)
 
     def _ready(self):
         return (self.state_pub.get_subscription_count() >= self.params['wait_for_subscribers']
@@ -394,9 +394,8 @@ class PlantNode(ControlNode):
             return
         # how late this tick is for the first step it integrates, and whether the state
         # published last got its command before now
-        self.tick_lateness[self.ticks % WINDOW] = (
-            now_ns - self.rt_origin - (self.sim.steps + 1) * self.dt_ns) * 1e-9
-        self.ticks += 1
+        self.tick_lateness.add(
+            (now_ns - self.rt_origin - (self.sim.steps + 1) * self.dt_ns) * 1e-9)
         if self.sim.steps and self.published_at[self.sim.steps % PUBLISHED_KEPT][0] is not None:
             if self.newest_command_ns == self.rt_origin + self.sim.steps * self.dt_ns:
                 self.answered_states += 1
@@ -453,26 +452,24 @@ class PlantNode(ControlNode):
             wall = self.last_step_wall - self.first_wall
             simulated = (steps - self.first_step) * self.dt_ns / NS
             values['real_time_factor'] = f'{simulated / wall:.4f}'
-        if self.lockstep and steps:
-            k = min(steps, WINDOW)
-            walls = self.step_walls[:k] * 1e6
-            values['step_wall_p50_us'] = f'{np.percentile(walls, 50):.1f}'
-            values['step_wall_p99_us'] = f'{np.percentile(walls, 99):.1f}'
-            computes = self.step_computes[:k] * 1e6
-            values['step_compute_p50_us'] = f'{np.percentile(computes, 50):.1f}'
-        if steps:
-            published = self.publish_times[:min(steps, WINDOW)] * 1e6
-            values['step_publish_p50_us'] = f'{np.percentile(published, 50):.1f}'
-        if self.latency_count:
-            lat = self.latencies[:min(self.latency_count, WINDOW)] * 1e6
-            values['command_latency_p50_us'] = f'{np.percentile(lat, 50):.1f}'
-            values['command_latency_p99_us'] = f'{np.percentile(lat, 99):.1f}'
+        if self.lockstep and len(self.step_walls):
+            p50, p99 = self.step_walls.percentiles(50, 99)
+            values['step_wall_p50_us'] = f'{p50 * 1e6:.1f}'
+            values['step_wall_p99_us'] = f'{p99 * 1e6:.1f}'
+        if self.lockstep and len(self.step_computes):
+            values['step_compute_p50_us'] = f'{self.step_computes.percentiles(50)[0] * 1e6:.1f}'
+        if len(self.publish_times):
+            values['step_publish_p50_us'] = f'{self.publish_times.percentiles(50)[0] * 1e6:.1f}'
+        if self.latencies.count:
+            p50, p99 = self.latencies.percentiles(50, 99)
+            values['command_latency_p50_us'] = f'{p50 * 1e6:.1f}'
+            values['command_latency_p99_us'] = f'{p99 * 1e6:.1f}'
             values['command_latency_max_us'] = f'{self.latency_max * 1e6:.1f}'
-            values['command_latency_samples'] = self.latency_count
-        if self.ticks:
-            late = self.tick_lateness[:min(self.ticks, WINDOW)] * 1e6
-            values['tick_lateness_p50_us'] = f'{np.percentile(late, 50):.1f}'
-            values['tick_lateness_p99_us'] = f'{np.percentile(late, 99):.1f}'
+            values['command_latency_samples'] = self.latencies.count
+        if self.tick_lateness.count:
+            p50, p99 = self.tick_lateness.percentiles(50, 99)
+            values['tick_lateness_p50_us'] = f'{p50 * 1e6:.1f}'
+            values['tick_lateness_p99_us'] = f'{p99 * 1e6:.1f}'
             checked = self.answered_states + self.unanswered_states
             values['states_answered_before_next_step'] = self.answered_states
             values['states_not_answered_before_next_step'] = self.unanswered_states
