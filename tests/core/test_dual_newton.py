@@ -103,3 +103,21 @@ def test_a_warm_started_sequence_takes_one_step_and_stays_exact():
         one_step += solve_box_qp(scaled_j, scaled_w, 1.0 / h, lb, ub, warm, True,
                                  np.empty(robot.n), 1) == OK
     assert one_step >= 150, one_step
+
+
+def test_the_rank_test_fails_where_its_threshold_underflows():
+    """det / prod(diag) > RANK_TOLERANCE, scale-free: a rank-2 Gram matrix fails at every
+    scale, the identity passes until RANK_TOLERANCE * prod(diag) is no longer a normal float;
+    below, a rounding-level det would pass, so the test fails (the caller then takes the
+    damped step or the general route)."""
+    from redelta_core.dual_newton import _full_rank, passes_rank_test
+    rows = np.array([[1.0, 2.0, 3.0], [0.5, -1.0, 2.0]])
+    singular = rows.T @ rows                        # rank 2 in exact arithmetic
+    for scale in (1.0, 1e-50, 1e-100, 1e-104):
+        a = singular * scale
+        assert not _full_rank(a[0, 0], a[0, 1], a[0, 2], a[1, 1], a[1, 2], a[2, 2])
+    for scale, decided in ((1.0, True), (1e-98, True), (1e-100, False), (1e-110, False)):
+        assert _full_rank(scale, 0.0, 0.0, scale, 0.0, scale) is decided
+    # a det that rounding leaves barely positive, with the threshold underflowed to 0
+    assert not passes_rank_test(1e-320, 1e-310)
+    assert passes_rank_test(1.0, 1.0) and not passes_rank_test(1e-13, 1.0)

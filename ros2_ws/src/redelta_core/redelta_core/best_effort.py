@@ -42,7 +42,6 @@ import numpy as np
 from numba import njit
 
 from . import dual_newton
-from .linalg3 import RANK_TOLERANCE
 from .point_kernels import ldl_solve3
 
 OK = 0
@@ -147,8 +146,7 @@ def _gradient(J, e, g):
 @njit(cache=True, nogil=True)
 def _independent_rows(J, rows, count):
     """Whether the ``count`` rows J[rows[:count]] are linearly independent: count <= 3 and
-    their Gram determinant passes the scale-free test det / prod(diag) > RANK_TOLERANCE
-    (Hadamard: the ratio lies in [0, 1]).
+    their Gram determinant passes :func:`redelta_core.dual_newton.passes_rank_test`.
     """
     if count > 3:
         return False
@@ -157,11 +155,10 @@ def _independent_rows(J, rows, count):
         for b in range(count):
             ra, rb = rows[a], rows[b]
             gram[a, b] = J[ra, 0] * J[rb, 0] + J[ra, 1] * J[rb, 1] + J[ra, 2] * J[rb, 2]
-    diagonal = gram[0, 0] * gram[1, 1] * gram[2, 2]
     det = (gram[0, 0] * (gram[1, 1] * gram[2, 2] - gram[1, 2] * gram[2, 1])
            - gram[0, 1] * (gram[1, 0] * gram[2, 2] - gram[1, 2] * gram[2, 0])
            + gram[0, 2] * (gram[1, 0] * gram[2, 1] - gram[1, 1] * gram[2, 0]))
-    return diagonal > 0.0 and det > RANK_TOLERANCE * diagonal
+    return dual_newton.passes_rank_test(det, gram[0, 0] * gram[1, 1] * gram[2, 2])
 
 
 @njit(cache=True, nogil=True)

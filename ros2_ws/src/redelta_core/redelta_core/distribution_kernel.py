@@ -37,14 +37,12 @@ same arithmetic in another order (numpy's matrix products), so the two routes ag
 rounding, not bit for bit.
 """
 
-import sys
 from math import isfinite
 
 import numpy as np
 from numba import njit
 
 from . import best_effort, dual_newton
-from .linalg3 import RANK_TOLERANCE
 
 CLOSED_FORM = 0
 DUAL_NEWTON = 1
@@ -63,7 +61,6 @@ FREE_MARGIN = 1e-9
 FAR = 1e6
 # steps of the best effort's active-set method (each holds or frees one torque)
 BEST_EFFORT_ITERATIONS = 50
-_SMALLEST_NORMAL = sys.float_info.min
 
 
 @njit(cache=True, nogil=True)
@@ -83,8 +80,7 @@ def weighted_min_norm(J, wrench, d, tau):
     a, b, c, e, f, i = dual_newton._gram(J, d, np.zeros(J.shape[0], dtype=np.int8), False)
     co_a, co_b, co_c = e * i - f * f, c * f - b * i, b * f - c * e
     det = a * co_a + b * co_b + c * co_c
-    threshold = RANK_TOLERANCE * a * e * i
-    if not (det > threshold and threshold >= _SMALLEST_NORMAL):
+    if not dual_newton.passes_rank_test(det, a * e * i):
         return False
     co_e, co_f, co_i = a * i - c * c, b * c - a * f, a * e - b * b
     w0, w1, w2 = wrench[0], wrench[1], wrench[2]

@@ -27,8 +27,10 @@ singular step, typical of a W on the boundary of what the box can realise) or af
 way.  :class:`redelta_core.qp_solvers.DualNewtonSolver` then hands the problem to DAQP.
 """
 
-import numpy as np
+import sys
 from math import frexp, isfinite, ldexp
+
+import numpy as np
 
 from numba import njit
 
@@ -36,6 +38,7 @@ from .linalg3 import RANK_TOLERANCE
 from .point_kernels import OK, ldl_solve3
 
 NOT_CONVERGED = 1
+_SMALLEST_NORMAL = sys.float_info.min
 # |J^T tau - W| at which the iteration ends, relative to 1 + max |W| (the problem is scaled
 # by the caller to max |J_ij| in [0.5, 1)); the full step on the final active set reaches
 # rounding, far below it
@@ -116,13 +119,24 @@ def _same_sides(side, other):
 
 
 @njit(cache=True, nogil=True)
+def passes_rank_test(det, diagonal):
+    """The scale-free rank test det / diagonal > RANK_TOLERANCE of a symmetric positive
+    semi-definite matrix (diagonal: the product of its diagonal, Hadamard's bound on det),
+    decided only where the threshold RANK_TOLERANCE * diagonal is a normal float: below it a
+    rounding-level det would pass, so the test fails there.
+    """
+    threshold = RANK_TOLERANCE * diagonal
+    return det > threshold and threshold >= _SMALLEST_NORMAL
+
+
+@njit(cache=True, nogil=True)
 def _full_rank(a00, a01, a02, a11, a12, a22):
-    """The scale-free rank test of a symmetric positive semi-definite 3 x 3 matrix
-    (linalg3.RANK_TOLERANCE): the exact Newton step needs J_F^T D_F J_F of rank 3.
+    """:func:`passes_rank_test` of a symmetric positive semi-definite 3 x 3 matrix (upper
+    triangle): the exact Newton step needs J_F^T D_F J_F of rank 3.
     """
     det = (a00 * (a11 * a22 - a12 * a12) - a01 * (a01 * a22 - a02 * a12)
            + a02 * (a01 * a12 - a02 * a11))
-    return det > RANK_TOLERANCE * a00 * a11 * a22
+    return passes_rank_test(det, a00 * a11 * a22)
 
 
 @njit(cache=True, nogil=True)
