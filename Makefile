@@ -27,6 +27,9 @@ $(BUILD_STAMP): $(VENV_STAMP) $(WS_SOURCES)
 	  colcon --log-base log build --base-paths src --event-handlers console_cohesion- summary- \
 	  > /dev/null 2> build-stderr.log || { cat build-stderr.log; exit 1; }
 	@rm -f $(WS)/build-stderr.log
+	@# numba checks only the timestamp of a kernel's own file, not of the kernels it calls:
+	@# a build starts its cache afresh
+	@find $(WS)/install \( -name '*.nbi' -o -name '*.nbc' \) -delete
 	$(ENV) python -m redelta_core.kernel_cache config/robots/4n-3.yaml
 	$(ENV) python -c 'from redelta_nodes.rolling_window import warm_up; warm_up()'
 	@# `redelta ...` on PATH once the venv is active (ros2 run redelta_core redelta in full ROS).
