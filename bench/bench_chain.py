@@ -8,14 +8,16 @@ Real time at 500 Hz, 1 kHz (REAL_TIME_REPEATS times, the run of median p99 repor
 --long): the state-to-command latency (the plant's joint_states publish to its receipt of
 the command stamped with that state's stamp), the fraction of states answered before the
 plant's next step, safe stops (of which the hold before the first command) and how late the
-plant's ticks came; then 1 kHz under SCHED_FIFO where this machine permits it, in one
-process, and in the default's processes with the plant-distributor loop over DDS
+plant's ticks came; then 1 kHz under SCHED_FIFO where this machine permits it, with the
+default's two processes pinned to a CPU each (PINNED_CPUS, taskset), in one process, and in
+the default's processes with the plant-distributor loop over DDS
 (DDS_LOOP_LAYOUT) instead of wired inside the process.  Nodes are the installed executables
 (redelta_nodes/container for a shared process) plus the recording monitor of
 redelta_bringup.chain in this process, with the CPU time of every process per simulated
 step."""
 
 import os
+import shutil
 import tempfile
 import time
 from pathlib import Path
@@ -40,6 +42,8 @@ REAL_TIME_REPEATS = 3
 LONG_REAL_TIME_SECONDS = 60.0
 RATES = (1000.0, 500.0, 2000.0)
 FIFO_PRIORITY = 50
+# the default layout's processes, each on a CPU of its own (taskset), the monitor unpinned
+PINNED_CPUS = {'plant+distributor': '1', 'kinematics+trajectory': '0'}
 _CLASSIC = {'executor': 'single_threaded'}
 # label -> (layout, chain_specs extra overrides, recorded topics)
 LOCKSTEP_VARIANTS = {
@@ -221,15 +225,16 @@ def run(output_dir, long=False):
     baseline = {'lockstep': {'default_real_time_factor': lockstep['baseline_real_time_factor'],
                              'layout': BASELINE_LAYOUT}}
 
-    def real_time(rate, layout, tag, priority=None):
+    def real_time(rate, layout, tag, priority=None, cpus=None):
         specs = chain_specs(config, str(robot_path), str(task_path), 100, lockstep=False,
                             rate=rate, start=plan.start)
         rt = ChainRun(specs, robot.n, int(seconds * rate), logs / f'realtime_{tag}_{rate:g}',
                       rate=rate, lockstep=False, joint_names=robot.joint_names,
-                      layout=layout, priority=priority, record=('pose',))
+                      layout=layout, priority=priority, record=('pose',), cpus=cpus)
         started = time.monotonic()
         rt.run(timeout=90.0 + seconds)
-        return _real_time_figures(rt, time.monotonic() - started, seconds)
+        return dict(_real_time_figures(rt, time.monotonic() - started, seconds),
+                    cpus=cpus or {})
 
     for rate in RATES:
         repeats = REAL_TIME_REPEATS if rate == 1000.0 else 1
@@ -250,6 +255,9 @@ def run(output_dir, long=False):
                                                                   'fifo', FIFO_PRIORITY)
         result['scheduling']['baseline_real_time_1000hz_fifo'] = real_time(
             1000.0, BASELINE_LAYOUT, 'baseline_fifo', FIFO_PRIORITY)
+    if (os.cpu_count() or 1) >= 2 and shutil.which('taskset'):
+        result['scheduling']['real_time_1000hz_pinned'] = real_time(
+            1000.0, DEFAULT_LAYOUT, 'pinned', cpus=PINNED_CPUS)
     result['real_time_1000hz_one_process'] = real_time(1000.0, 'one_process', 'one_process')
     # the default's pair with its loop over DDS: what wiring it inside the process gives
     result[f'real_time_1000hz_{DDS_LOOP_LAYOUT}'] = real_time(1000.0, DDS_LOOP_LAYOUT,
