@@ -127,16 +127,6 @@ def _free_step(J, d, free, e, step):
 
 
 @njit(cache=True, nogil=True)
-def _shortfall(J, wrench, tau, e):
-    """e (3,) = W - J^T tau."""
-    for k in range(3):
-        e[k] = wrench[k]
-    for i in range(J.shape[0]):
-        for k in range(3):
-            e[k] -= J[i, k] * tau[i]
-
-
-@njit(cache=True, nogil=True)
 def _gradient(J, e, g):
     """g (n,) = J (J^T tau - W) = -J e."""
     for i in range(J.shape[0]):
@@ -146,7 +136,8 @@ def _gradient(J, e, g):
 @njit(cache=True, nogil=True)
 def _independent_rows(J, rows, count):
     """Whether the ``count`` rows J[rows[:count]] are linearly independent: count <= 3 and
-    their Gram determinant passes :func:`redelta_core.dual_newton.passes_rank_test`.
+    their Gram matrix, padded to 3 x 3 with the identity, passes the dual Newton's rank test
+    (:func:`redelta_core.dual_newton.passes_rank_test`).
     """
     if count > 3:
         return False
@@ -155,10 +146,8 @@ def _independent_rows(J, rows, count):
         for b in range(count):
             ra, rb = rows[a], rows[b]
             gram[a, b] = J[ra, 0] * J[rb, 0] + J[ra, 1] * J[rb, 1] + J[ra, 2] * J[rb, 2]
-    det = (gram[0, 0] * (gram[1, 1] * gram[2, 2] - gram[1, 2] * gram[2, 1])
-           - gram[0, 1] * (gram[1, 0] * gram[2, 2] - gram[1, 2] * gram[2, 0])
-           + gram[0, 2] * (gram[1, 0] * gram[2, 1] - gram[1, 1] * gram[2, 0]))
-    return dual_newton.passes_rank_test(det, gram[0, 0] * gram[1, 1] * gram[2, 2])
+    return dual_newton._full_rank(gram[0, 0], gram[0, 1], gram[0, 2], gram[1, 1], gram[1, 2],
+                                  gram[2, 2])
 
 
 @njit(cache=True, nogil=True)
@@ -178,7 +167,7 @@ def solve_box_least_squares(J, wrench, d, lb, ub, tau, max_iterations):
     freed = -1
     converged = False
     for _ in range(max_iterations):
-        _shortfall(J, wrench, tau, e)
+        e[0], e[1], e[2] = dual_newton._residual_vector(J, wrench, tau)
         if not _free_step(J, d, free, e, step):
             return NOT_CONVERGED
         fraction, blocking = 1.0, -1
@@ -197,7 +186,7 @@ def solve_box_least_squares(J, wrench, d, lb, ub, tau, max_iterations):
             free[blocking] = False
             freed = -1
             continue
-        _shortfall(J, wrench, tau, e)
+        e[0], e[1], e[2] = dual_newton._residual_vector(J, wrench, tau)
         _gradient(J, e, g)
         tolerance = GRADIENT * _scale(J, wrench, tau)
         worst, freed = tolerance, -1
