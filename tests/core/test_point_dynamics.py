@@ -16,6 +16,7 @@ from robot_reference import ROBOT_FILES, ROBOT_IDS
 from redelta_core import UnreachableError, load_robot
 from redelta_core.control import StateEstimator, TaskSpaceController, estimate_state
 from redelta_core.linalg3 import solve3, solve_spd3
+from redelta_core.point_kernels import kernel_array, peak_torque_ratio
 from redelta_core.robot import PointDynamics
 from redelta_core.simulation import Friction, PlantSimulator, applied_torque
 
@@ -379,6 +380,47 @@ def test_applied_torque_matches_the_numpy_formula(robot):
     # a scalar command broadcasts to every actuator, as before
     applied, _ = applied_torque(robot, 0.5, np.zeros(robot.n, dtype=bool))
     np.testing.assert_array_equal(applied, np.clip(0.5, robot.torque_min, robot.torque_max))
+
+
+def test_the_sensor_reading_equals_the_model_bit_for_bit(robot):
+    """measure()'s lighter kernel (q and J v only) gives exactly the q and qdot of the full
+    single-point evaluation (point_dynamics: the mass matrix and bias too), and the q of the
+    batch inverse kinematics, at seeded states over the workspace; an unreachable state
+    raises as the model does."""
+    points, velocities, _, _, _ = motion(robot, 11)
+    for point, velocity in zip(points[:60], velocities[:60]):
+        sim = PlantSimulator(robot, 1e-3, point, velocity)
+        measured = sim.measure()
+        full = robot.point_dynamics(point, velocity)
+        np.testing.assert_array_equal(measured.position, full.q)
+        np.testing.assert_array_equal(measured.velocity, full.joint_velocities)
+        np.testing.assert_array_equal(measured.position,
+                                      robot.inverse_kinematics(point[None, :])[0])
+    sim.position = np.array([0.0, 0.0, 5.0])       # far above the base: no arm reaches it
+    with pytest.raises(UnreachableError):
+        sim.measure()
+
+
+def test_the_peak_torque_ratio_is_the_largest_of_the_models_ratios(robot):
+    """The plant's compiled peak ratio against Robot.torque_ratio(tau).max() in numpy, over
+    seeded torques inside and beyond the limits; NaN propagates; a negative torque on a
+    motor whose torque_min is 0 gives -inf, as numpy's division."""
+    rng = np.random.default_rng(9)
+    lower, upper = kernel_array(robot.torque_min), kernel_array(robot.torque_max)
+    for _ in range(200):
+        tau = 1.5 * rng.normal(size=robot.n) * np.maximum(robot.torque_max, -robot.torque_min)
+        assert peak_torque_ratio(tau, lower, upper) == robot.torque_ratio(tau).max()
+    tau[rng.integers(robot.n)] = np.nan
+    assert np.isnan(peak_torque_ratio(tau, lower, upper))
+    one_sided = lower.copy()
+    one_sided[0] = 0.0
+    tau = np.zeros(robot.n)
+    tau[0] = -1.0
+    with np.errstate(divide='ignore'):
+        expected = np.max(np.where(tau >= 0.0, tau / upper, tau / one_sided))
+    assert peak_torque_ratio(tau, one_sided, upper) == expected == 0.0
+    assert peak_torque_ratio(np.array([-1.0]), np.array([0.0]), np.array([1.0])) == -np.inf
+    assert peak_torque_ratio(np.empty(0), np.empty(0), np.empty(0)) == -np.inf
 
 
 def test_a_singular_state_raises_instead_of_integrating(robot):

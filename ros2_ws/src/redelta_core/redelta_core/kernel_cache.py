@@ -21,6 +21,7 @@ def warm_up(robot) -> None:
     """Run every path that calls a kernel once, at a reachable point on the workspace's
     axis.
     """
+    from . import point_kernels
     from .control import StateEstimator, TaskSpaceController
     from .distribution import TorqueDistributor
     from .qp_solvers import DualNewtonSolver
@@ -43,7 +44,9 @@ def warm_up(robot) -> None:
     estimator = StateEstimator(robot)
     for _ in range(2):                  # the first estimate is the full FK; then the kernel
         estimator.estimate(measured.position, measured.velocity)
-    applied_torque(robot, np.zeros(robot.n), np.zeros(robot.n, dtype=bool))
+    applied, _ = applied_torque(robot, np.zeros(robot.n), np.zeros(robot.n, dtype=bool))
+    point_kernels.peak_torque_ratio(applied, point_kernels.kernel_array(robot.torque_min),
+                                    point_kernels.kernel_array(robot.torque_max))
     jacobian = robot.jacobian(point)
     solver = DualNewtonSolver(robot.n, np.ones(robot.n))
     for _ in range(2):                  # cold, then warm-started

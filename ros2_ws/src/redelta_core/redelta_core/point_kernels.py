@@ -404,6 +404,40 @@ def least_squares_velocity(jacobian, qdot, out):
 
 
 @njit(cache=True, nogil=True)
+def joint_state(point, velocity, angles, closure, geometry, inertia, gravity, q, qdot):
+    """The joint angles q (n,) rad and rates qdot = J(p) v (n,) rad/s at ONE state (p (3,) m,
+    v (3,) m/s) from the :func:`arm_closures` outputs and their ``angles``: the q and
+    ``rates[:, 0]`` of :func:`point_terms`, bit for bit (the same operations), without the
+    mass matrix and bias terms that a sensor reading does not need.
+    """
+    n = geometry.shape[0]
+    z = point[2]
+    vx, vy, vz = velocity[0], velocity[1], velocity[2]
+    gx, gy, gz = gravity[0], gravity[1], gravity[2]
+    for i in range(n):
+        q[i] = -angles[i] - copysign(angles[n + i], -z)
+        qdot[i] = _arm(geometry, inertia, i, q[i], closure[i, 0], closure[i, 1], z, vx, vy, vz,
+                       gx, gy, gz)[3]
+
+
+@njit(cache=True, nogil=True, error_model='numpy')
+def peak_torque_ratio(tau, torque_min, torque_max):
+    """max_i of tau_i / torque_max_i (tau_i >= 0) or tau_i / torque_min_i (tau_i < 0): 1 at a
+    limit (``Robot.torque_ratio``, its largest entry).  NaN when an entry is NaN; -inf for no
+    entries.
+    """
+    peak = -inf
+    for i in range(tau.shape[0]):
+        value = tau[i]
+        if value != value:
+            return value
+        ratio = value / torque_max[i] if value >= 0.0 else value / torque_min[i]
+        if ratio > peak:
+            peak = ratio
+    return peak
+
+
+@njit(cache=True, nogil=True)
 def limit_torque(tau, torque_min, torque_max, failed, applied, limited):
     """What the actuators apply for a command tau (n,) N m: ``applied`` (n,) the command
     clipped to [torque_min, torque_max] (n,), 0 where it is not finite or ``failed`` (n,)

@@ -110,6 +110,9 @@ class PlantSimulator:
                        np.broadcast_to(np.asarray(self.friction.coulomb, dtype=float), n).copy(),
                        float(self.friction.smoothing))
         self._next = np.empty(6)        # (p, v) after a step, written by the kernel
+        self._no_force = np.zeros(3)    # read only by the kernels
+        # measure()'s workspace: the IK closures and the arguments of their 2n angles
+        self._closure, self._atan2_args = np.empty((n, 2)), np.empty((2, 2 * n))
         self.position = np.array(position, dtype=float)
         robot.inverse_kinematics(self.position)   # raises UnreachableError naming the arm
         self.velocity = np.zeros(3) if velocity is None else np.array(velocity, dtype=float)
@@ -158,10 +161,9 @@ class PlantSimulator:
         self._check(status, point)
         return out
 
-    @staticmethod
-    def _force(external_force):
+    def _force(self, external_force):
         if external_force is None:
-            return np.zeros(3)
+            return self._no_force
         return point_kernels.kernel_array(
             float_vector(external_force, 3, 'external_force', as_list=False))
 
@@ -197,10 +199,23 @@ class PlantSimulator:
         return applied
 
     def measure(self):
-        """Sensor reading at the current state (:class:`Measurement`), noise included."""
-        terms = self.robot._point_terms(self.position, self.velocity)
-        return sensor_reading(self._rng, terms.q, terms.rates[:, 0].copy(), self.applied,
-                              self.position_noise, self.velocity_noise)
+        """Sensor reading at the current state (:class:`Measurement`), noise included: q =
+        IK(p) and qdot = J(p) v as the robot model computes them, bit for bit
+        (:func:`redelta_core.point_kernels.joint_state`).
+        """
+        c = self.robot.constants
+        point = point_kernels.kernel_input(self.position)
+        closure, atan2_args = self._closure, self._atan2_args
+        self._check(point_kernels.arm_closures(point, c.point_geometry, closure, atan2_args),
+                    point)
+        # numpy's arctan2, as the model's: its SIMD result differs from libm's in the last bit
+        angles = np.arctan2(atan2_args[0], atan2_args[1])
+        q, qdot = np.empty(self.robot.n), np.empty(self.robot.n)
+        point_kernels.joint_state(point, point_kernels.kernel_input(self.velocity), angles,
+                                  closure, c.point_geometry, c.point_inertia,
+                                  c.gravity_components, q, qdot)
+        return sensor_reading(self._rng, q, qdot, self.applied, self.position_noise,
+                              self.velocity_noise)
 
     def kinetic_energy(self):
         """T = 1/2 v^T M(p) v, J."""

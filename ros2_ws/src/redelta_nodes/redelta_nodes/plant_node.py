@@ -44,6 +44,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from redelta_core import UnreachableError
+from redelta_core.point_kernels import kernel_array, kernel_input, peak_torque_ratio
 from redelta_core.simulation import Friction, PlantSimulator, SafeStop
 
 from . import qos
@@ -211,6 +212,8 @@ class PlantNode(ControlNode):
                              prm['safe_stop_stiffness'])
         self.newest_command_ns = None   # real time: stamp of the newest command taken
         self.max_applied_ratio = 0.0    # max |applied| / limit over every step
+        self.torque_min = kernel_array(self.robot.torque_min)
+        self.torque_max = kernel_array(self.robot.torque_max)
         self.watch = PublisherWatch(self, {self.command_topic: 1}, self._report)
         self.create_timer(0.5, self._report, clock=STEADY)
         self.started = False
@@ -334,9 +337,8 @@ class PlantNode(ControlNode):
             self.sim.halt()
         if self.sim.limited.any():
             self.saturated_steps += 1
-        applied = self.sim.applied
-        ratio = float(np.max(np.where(applied >= 0.0, applied / self.robot.torque_max,
-                                      applied / self.robot.torque_min)))
+        ratio = peak_torque_ratio(kernel_input(self.sim.applied), self.torque_min,
+                                  self.torque_max)
         if not ratio <= self.max_applied_ratio:   # NaN too: shown, never hidden
             self.max_applied_ratio = ratio
 
