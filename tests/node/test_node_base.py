@@ -190,3 +190,52 @@ def test_polled_subscription_waits_in_dds_until_polled(ros_node):
         executor.shutdown()
         node.destroy_node()
     assert node.polled == []
+
+
+@pytest.mark.parametrize('kind', ['events', 'single_threaded'])
+def test_a_backlog_taken_in_a_callback_is_not_dispatched_again(ros_node, kind):
+    """take_backlog (the lockstep distributor's catch-up): inside the callback of the first
+    sample, the samples waiting behind it are taken at once, oldest first and at most
+    ``limit``; the executor (rclpy's EventsExecutor, whose events for them are queued
+    already, or the wait-set one) then hands the callback only what was left, once each.
+    Publisher and reader share this process, so every sample is in the reader before the
+    executor spins."""
+    import time
+
+    from redelta_nodes.common import make_executor
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from rclpy.serialization import deserialize_message
+    from redelta_nodes.node_base import ControlNode
+    from std_msgs.msg import Float64
+
+    profile = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=20,
+                         reliability=ReliabilityPolicy.RELIABLE)
+    node = ControlNode('backlog_probe', namespace='delta')
+    dispatched, taken = [], []
+
+    def on_sample(data):
+        dispatched.append(deserialize_message(data, Float64).data)
+        if len(dispatched) == 1:
+            node.take_backlog(subscription, lambda d: taken.append(
+                deserialize_message(d, Float64).data), 3)
+    subscription = node.create_subscription(Float64, 'backlog_values', on_sample, profile,
+                                            raw=True)
+    pub = ros_node.create_publisher(Float64, 'backlog_values', profile)
+    executor = make_executor(kind)
+    executor.add_node(node)
+    try:
+        spin_until(ros_node, lambda: pub.get_subscription_count() == 1, 10.0, 'the reader')
+        for value in range(6):
+            pub.publish(Float64(data=float(value)))
+        deadline = time.monotonic() + 10.0
+        while len(dispatched) + len(taken) < 6 and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        deadline = time.monotonic() + 0.5
+        while time.monotonic() < deadline:        # nothing more may come
+            executor.spin_once(timeout_sec=0.05)
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+    assert taken == [1.0, 2.0, 3.0]
+    assert dispatched == [0.0, 4.0, 5.0]
+    assert node.guard.total == 0

@@ -74,6 +74,9 @@ NS = 1_000_000_000
 WINDOW = 20000          # solve times kept for the percentiles
 RESEND_ANSWER_S = 0.005  # lockstep: a re-sent state is answered at most this often
 EVENTS_KEPT = 20
+# lockstep: samples taken per feed-forward topic in one catch-up, past the sample that woke
+# it: a burst is lookahead + 1 samples (51 by default); a flood waits for later dispatches
+BACKLOG_LIMIT = 200
 
 
 def parameter_specs():
@@ -185,10 +188,12 @@ class DistributorNode(ControlNode):
         self.subscribers_ready = False
         self.create_subscription(JointState, self.state_topic, self._on_state,
                                  qos.control(self.lockstep), raw=True, intra_process=True)
-        self.create_subscription(MultiDOFJointTrajectory, 'reference', self._on_reference,
-                                 qos.stream(self.lockstep), raw=True)
-        self.create_subscription(WrenchStamped, 'wrench_feedforward', self._on_wrench,
-                                 qos.stream(self.lockstep), raw=True)
+        self.reference_sub = self.create_subscription(
+            MultiDOFJointTrajectory, 'reference', self._on_reference, qos.stream(self.lockstep),
+            raw=True)
+        self.wrench_sub = self.create_subscription(
+            WrenchStamped, 'wrench_feedforward', self._on_wrench, qos.stream(self.lockstep),
+            raw=True)
         rolling_window.warm_up()
         self.solve_times = RollingWindow(WINDOW)
         self.compute_times = RollingWindow(WINDOW)  # s, state in to command out, publish included
@@ -319,6 +324,16 @@ class DistributorNode(ControlNode):
         return reason is None
 
     def _on_reference(self, data):
+        self._store_reference(data)
+        if self.lockstep:
+            self._catch_up()
+
+    def _on_wrench(self, data):
+        self._store_wrench(data)
+        if self.lockstep:
+            self._catch_up()
+
+    def _store_reference(self, data):
         try:
             ns, p, v, _ = self.reference_input.read(data)
         except MessageError as exc:
@@ -329,10 +344,8 @@ class DistributorNode(ControlNode):
         reason = self.references.put(ns, (p, v))
         if reason is not None:
             self.drops.drop('reference', reason)
-        elif self.lockstep:
-            self._try(ns)
 
-    def _on_wrench(self, data):
+    def _store_wrench(self, data):
         try:
             ns, wrench = self.wrench_input.read(data)
         except MessageError as exc:
@@ -343,8 +356,18 @@ class DistributorNode(ControlNode):
         reason = self.wrenches.put(ns, wrench)
         if reason is not None:
             self.drops.drop('wrench_feedforward', reason)
-        elif self.lockstep:
-            self._try(ns)
+
+    def _catch_up(self):
+        """Lockstep: take the references and feedforwards that wait behind the sample just
+        taken too, then command the pending state if its inputs are in.  They come in bursts
+        (the trajectory publishes up to ``lookahead`` steps ahead on each /clock): the steps
+        of a burst then run back to back in this process rather than one executor dispatch
+        per sample and step.
+        """
+        self.take_backlog(self.reference_sub, self._store_reference, BACKLOG_LIMIT)
+        self.take_backlog(self.wrench_sub, self._store_wrench, BACKLOG_LIMIT)
+        if self.pending_state is not None:
+            self._try(self.pending_state[0])
 
     def _check_failures(self, effort):
         """Feed the applied effort of the state a command is computed from to the detector

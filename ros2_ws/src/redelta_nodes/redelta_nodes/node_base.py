@@ -142,6 +142,26 @@ class PublisherWatch:
         return self.problem
 
 
+def take_waiting(handle, msg_type, callback, limit, with_info=False):
+    """Hand the samples waiting in the DDS reader ``handle`` (rclpy's subscription handle),
+    oldest first and at most ``limit``, to ``callback`` as serialized bytes
+    (``callback(data, info)`` with ``with_info``); returns how many.  The executor's events
+    for samples taken here find nothing later and call nobody (rclpy 7.1 takes until None).
+    """
+    taken = 0
+    while taken < limit:
+        with handle:
+            sample = handle.take_message(msg_type, True)
+        if sample is None:
+            break
+        taken += 1
+        if with_info:
+            callback(sample[0], sample[1])
+        else:
+            callback(sample[0])
+    return taken
+
+
 class PolledSubscription:
     """A subscription that no executor wakes for: its samples wait in the DDS reader (its QoS
     history, KEEP_LAST ``depth``) until the node calls :meth:`poll`, which hands each one,
@@ -176,18 +196,8 @@ class PolledSubscription:
         ``callback(data, info)`` with ``with_info``: the message info dict of rclpy, DDS
         source and reception timestamps included); returns how many samples.
         """
-        taken = 0
-        while taken < self.limit:
-            with self.handle:
-                sample = self.handle.take_message(self.msg_type, True)
-            if sample is None:
-                break
-            taken += 1
-            if self.with_info:
-                self.callback(sample[0], sample[1])
-            else:
-                self.callback(sample[0])
-        return taken
+        return take_waiting(self.handle, self.msg_type, self.callback, self.limit,
+                            self.with_info)
 
     def get_publisher_count(self):
         """Matched publishers, as ``Subscription.get_publisher_count``."""
@@ -216,6 +226,13 @@ class ControlNode(Node):
         self.loop_subscriptions = []    # (subscription, guarded callback): intra_process=True
         super().__init__(node_name, **kwargs)
         self.guard.attach(self.get_logger())
+
+    def take_backlog(self, subscription, callback, limit):
+        """Take what waits in the reader of ``subscription`` (an rclpy Subscription of
+        serialized samples, ``raw=True``) now, at most ``limit`` samples, into ``callback``
+        (:func:`take_waiting`), instead of one executor dispatch per sample.
+        """
+        return take_waiting(subscription.handle, subscription.msg_type, callback, limit)
 
     def create_polled_subscription(self, msg_type, topic, callback, qos_profile, raw=True,
                                    limit=1000, with_info=False):
@@ -345,4 +362,4 @@ def clock_problem(stamp):
     return None
 
 
-__all__ = ['CallbackGuard', 'ControlNode', 'PublisherWatch', 'clock_problem']
+__all__ = ['CallbackGuard', 'ControlNode', 'PublisherWatch', 'clock_problem', 'take_waiting']
