@@ -11,6 +11,8 @@
     lockstep: true            # follow /clock (needs use_sim_time: true)
     lookahead: 50             # steps published ahead of the clock (> the plant's
                               # clock_period_steps); a goal takes effect this many steps late
+    publish_period_steps: 10  # real time: references go out every 10 periods, up to
+                              # lookahead ahead (one wake-up per 10 ms, not per 1 ms)
     max_clock_jump: 100       # a /clock further ahead of the last one is dropped (steps)
     start_from_measured: true # start the plan where the first joint_states puts the platform
     wait_for_subscribers: 0   # real time: the plan starts once reference has this many

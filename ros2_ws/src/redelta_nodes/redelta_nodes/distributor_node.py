@@ -325,13 +325,11 @@ class DistributorNode(ControlNode):
 
     def _on_reference(self, data):
         self._store_reference(data)
-        if self.lockstep:
-            self._catch_up()
+        self._catch_up()
 
     def _on_wrench(self, data):
         self._store_wrench(data)
-        if self.lockstep:
-            self._catch_up()
+        self._catch_up()
 
     def _store_reference(self, data):
         try:
@@ -366,7 +364,7 @@ class DistributorNode(ControlNode):
         """
         self.take_backlog(self.reference_sub, self._store_reference, BACKLOG_LIMIT)
         self.take_backlog(self.wrench_sub, self._store_wrench, BACKLOG_LIMIT)
-        if self.pending_state is not None:
+        if self.lockstep and self.pending_state is not None:
             self._try(self.pending_state[0])
 
     def _check_failures(self, effort):

@@ -78,6 +78,9 @@ def parameter_specs():
              'timer (false)', read_only=True),
         Spec('lookahead', 50, 'references published this many periods ahead of their time '
              '(lockstep: of the clock); goals take effect as late', (0, 90), read_only=True),
+        Spec('publish_period_steps', 10, 'real time: the timer ticks every this many periods; '
+             'each tick publishes every reference on the rate grid up to lookahead periods '
+             'ahead that is not out yet, and supervises once', (1, 50), read_only=True),
         Spec('max_clock_jump', 100, 'lockstep: a /clock more than this many steps after the '
              'last one is dropped (the plant advances it by its clock_period_steps)',
              (1, 100000), read_only=True),
@@ -191,6 +194,7 @@ class TrajectoryNode(HoldSupervision, ControlNode):
         self.measured = None         # newest measured platform position (3,) m
         self.hold = None             # real time: {'reason', 'position' (latched or None)}
         self.ahead = deque(maxlen=self.lookahead + 2)   # real time: stamps published ahead
+        self.next_stamp = None       # real time: the first stamp of the grid not published
         self.holds = 0
         self.state_sub = None
         self.command_sub = None      # real time: until a controller commands
@@ -210,7 +214,7 @@ class TrajectoryNode(HoldSupervision, ControlNode):
             self.create_subscription(Clock, '/clock', self._on_clock, qos.control(self.lockstep))
             watched['/clock'] = 1
         else:
-            self.create_timer(1.0 / prm['rate'], self._on_timer)
+            self.create_timer(prm['publish_period_steps'] / prm['rate'], self._on_timer)
         self.watch = PublisherWatch(self, watched, self._report)
         self.create_timer(0.5, self._report, clock=STEADY)
         self.get_logger().info(
@@ -372,25 +376,32 @@ class TrajectoryNode(HoldSupervision, ControlNode):
             self._publish_ahead(step)
 
     def _on_timer(self):
-        """Real time: the reference for now + lookahead periods (the distributor looks up
-        the one for each state's time among those it holds); the first tick covers now to
-        that lead.
+        """Real time: the references of the grid (one period apart, from the first tick's
+        time) up to now + lookahead periods that are not out yet, at most lookahead + 1 (a
+        late tick skips the oldest); the distributor interpolates, for each state's time,
+        between those it holds.
         """
         self.state_sub.poll()
         if not self.started:
             return
         now = self.get_clock().now().nanoseconds
         lead = self.lookahead * self.dt_ns
-        first = self.origin_ns is None
-        if first:
+        if self.origin_ns is None:
             self.origin_ns = now
         if self.commanded and self.command_sub is not None and self._readers_ready():
             self.destroy_subscription(self.command_sub)
             self.command_sub = None
             self._leave_hold(self.plan, now, 'a controller commands')
         self._supervise(now)
-        stamps = range(now, now + lead + 1, self.dt_ns) if first else (now + lead,)
-        for stamp in stamps:
+        end = now + lead
+        if self.next_stamp is None:
+            self.next_stamp = now
+        behind = (end - self.next_stamp) // self.dt_ns - self.lookahead
+        if behind > 0:
+            self.next_stamp += behind * self.dt_ns
+        while self.next_stamp <= end:
+            stamp = self.next_stamp
+            self.next_stamp += self.dt_ns
             self.ahead.append(stamp)
             if self.hold is not None:
                 self._publish_hold(stamp)
