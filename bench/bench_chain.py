@@ -9,9 +9,10 @@ Real time at 500 Hz, 1 kHz (REAL_TIME_REPEATS times, the run of median p99 repor
 the command stamped with that state's stamp), the fraction of states answered before the
 plant's next step, safe stops (of which the hold before the first command) and how late the
 plant's ticks came; then 1 kHz under SCHED_FIFO where this machine permits it, with the
-default's two processes pinned to a CPU each (PINNED_CPUS, taskset), in one process, and in
-the default's processes with the plant-distributor loop over DDS
-(DDS_LOOP_LAYOUT) instead of wired inside the process.  Nodes are the installed executables
+default's two processes pinned to a CPU each (PINNED_CPUS, taskset), in one process, in the
+default's processes with the plant-distributor loop over DDS (DDS_LOOP_LAYOUT) instead of
+wired inside the process, and with a reference per period, each taken by its own executor
+dispatch (REFERENCES_EVERY_STEP) instead of in batches.  Nodes are the installed executables
 (redelta_nodes/container for a shared process) plus the recording monitor of
 redelta_bringup.chain in this process, with the CPU time of every process per simulated
 step."""
@@ -45,6 +46,10 @@ FIFO_PRIORITY = 50
 # the default layout's processes, each on a CPU of its own (taskset), the monitor unpinned
 PINNED_CPUS = {'plant+distributor': '1', 'kinematics+trajectory': '0'}
 _CLASSIC = {'executor': 'single_threaded'}
+_PER_SAMPLE = {'feedforward_batches': False}
+# real time: a reference per period, each taken by its own dispatch (before the batches)
+REFERENCES_EVERY_STEP = {'trajectory': {'publish_period_steps': 1},
+                         'distributor': dict(_PER_SAMPLE)}
 # label -> (layout, chain_specs extra overrides, recorded topics)
 LOCKSTEP_VARIANTS = {
     'default': (DEFAULT_LAYOUT, {}, RECORDED),
@@ -65,6 +70,8 @@ LOCKSTEP_VARIANTS = {
     'clock_every_step': (DEFAULT_LAYOUT, {'plant': {'clock_period_steps': 1}}, RECORDED),
     # Fast DDS's asynchronous publication (a writer thread sends; publish() only queues)
     'async_publication': (DEFAULT_LAYOUT, {}, RECORDED),
+    # the distributor takes its feed-forward one executor dispatch per sample
+    'feedforward_per_sample': (DEFAULT_LAYOUT, {'distributor': dict(_PER_SAMPLE)}, RECORDED),
     'single_threaded_executor': (DEFAULT_LAYOUT,
                                  {node: dict(_CLASSIC) for node in
                                   ('plant', 'distributor', 'kinematics', 'trajectory')},
@@ -225,9 +232,9 @@ def run(output_dir, long=False):
     baseline = {'lockstep': {'default_real_time_factor': lockstep['baseline_real_time_factor'],
                              'layout': BASELINE_LAYOUT}}
 
-    def real_time(rate, layout, tag, priority=None, cpus=None):
+    def real_time(rate, layout, tag, priority=None, cpus=None, extra=None):
         specs = chain_specs(config, str(robot_path), str(task_path), 100, lockstep=False,
-                            rate=rate, start=plan.start)
+                            rate=rate, start=plan.start, extra=extra)
         rt = ChainRun(specs, robot.n, int(seconds * rate), logs / f'realtime_{tag}_{rate:g}',
                       rate=rate, lockstep=False, joint_names=robot.joint_names,
                       layout=layout, priority=priority, record=('pose',), cpus=cpus)
@@ -258,6 +265,9 @@ def run(output_dir, long=False):
     if (os.cpu_count() or 1) >= 2 and shutil.which('taskset'):
         result['scheduling']['real_time_1000hz_pinned'] = real_time(
             1000.0, DEFAULT_LAYOUT, 'pinned', cpus=PINNED_CPUS)
+    result['real_time_1000hz_references_every_step'] = dict(
+        real_time(1000.0, DEFAULT_LAYOUT, 'references_every_step',
+                  extra=REFERENCES_EVERY_STEP), overrides=REFERENCES_EVERY_STEP)
     result['real_time_1000hz_one_process'] = real_time(1000.0, 'one_process', 'one_process')
     # the default's pair with its loop over DDS: what wiring it inside the process gives
     result[f'real_time_1000hz_{DDS_LOOP_LAYOUT}'] = real_time(1000.0, DDS_LOOP_LAYOUT,

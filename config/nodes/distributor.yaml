@@ -21,6 +21,7 @@
     max_loop_residual: 0.001  # m: joint_states whose angles close the loops worse are dropped
     command_lead: 0.0         # real time: command for this long after its state (s)
     buffer_capacity: 20000    # lockstep: inputs kept per topic for the steps to come
+    feedforward_batches: true # take every reference/feedforward waiting, per callback
     # joint_command (redelta's stamped topics) | ros2_control (docs/ros2_control.md)
     command_interface: joint_command
     controller_name: effort_controller   # ros2_control: /<controller_name>/commands

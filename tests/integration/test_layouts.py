@@ -20,6 +20,18 @@ def runs(tmp_path_factory):
             for layout in LAYOUTS}
 
 
+def test_taking_the_feed_forward_per_sample_commands_the_same(runs, tmp_path_factory):
+    """feedforward_batches false (one executor dispatch per reference and feedforward) in
+    the wired layout: the same commands, bit for bit, as every layout with the batches."""
+    run = run_chain(tmp_path_factory, 'per_sample', layout='control_loop',
+                    extra={'distributor': {'feedforward_batches': False}})
+    check_clean(run)
+    baseline = runs['processes']
+    both = np.all(np.isfinite(baseline.command) & np.isfinite(run.command), axis=1)
+    assert both.mean() > 0.9, both.mean()
+    np.testing.assert_array_equal(run.command[both], baseline.command[both])
+
+
 def test_every_layout_runs_cleanly_in_its_processes(runs):
     for layout, run in runs.items():
         check_clean(run)

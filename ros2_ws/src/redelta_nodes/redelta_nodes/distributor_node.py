@@ -126,6 +126,9 @@ def parameter_specs():
              'future are dropped (clock offset between hosts)', (0.0, 1.0)),
         Spec('buffer_capacity', 20000, 'lockstep: references and feedforwards kept per topic '
              'for steps still to come', (100, 10000000), read_only=True),
+        Spec('feedforward_batches', True, 'the callback of a reference or feedforward takes '
+             'every sample waiting in both readers (at most 200 each; false: one executor '
+             'dispatch per sample)', read_only=True),
         *interface_specs(),
         executor_spec(),
     ]
@@ -356,14 +359,15 @@ class DistributorNode(ControlNode):
             self.drops.drop('wrench_feedforward', reason)
 
     def _catch_up(self):
-        """Lockstep: take the references and feedforwards that wait behind the sample just
-        taken too, then command the pending state if its inputs are in.  They come in bursts
-        (the trajectory publishes up to ``lookahead`` steps ahead on each /clock): the steps
-        of a burst then run back to back in this process rather than one executor dispatch
-        per sample and step.
+        """Take the references and feedforwards that wait behind the sample just taken too
+        (``feedforward_batches``), then, in lockstep, command the pending state if its inputs
+        are in.  They come in bursts (lockstep: up to ``lookahead`` steps on each /clock; real
+        time: ``publish_period_steps`` of the trajectory): the steps of a burst then run back
+        to back in this process rather than one executor dispatch per sample and step.
         """
-        self.take_backlog(self.reference_sub, self._store_reference, BACKLOG_LIMIT)
-        self.take_backlog(self.wrench_sub, self._store_wrench, BACKLOG_LIMIT)
+        if self.params['feedforward_batches']:
+            self.take_backlog(self.reference_sub, self._store_reference, BACKLOG_LIMIT)
+            self.take_backlog(self.wrench_sub, self._store_wrench, BACKLOG_LIMIT)
         if self.lockstep and self.pending_state is not None:
             self._try(self.pending_state[0])
 
