@@ -1,8 +1,9 @@
 """The node chain, lockstep and real time, in the default layout and side by side against the
 baseline (one process per node).  Lockstep at 1 kHz: the real-time factor of the default
-configuration (layout DEFAULT_LAYOUT, the demo's recording monitor), of the baseline and of
-the default's processes with the plant-distributor loop over DDS (DDS_LOOP_LAYOUT), REPEATS
-times each, interleaved (median, min, max), then each other layout and tuning once.
+configuration (layout DEFAULT_LAYOUT, the demo's recording monitor), of the baseline, and of
+the default with the plant-distributor loop over DDS (DDS_LOOP_LAYOUT), with Fast DDS's
+asynchronous publication and with its feed-forward taken per sample, REPEATS times each,
+interleaved (median, min, max), then each other layout and tuning once.
 Real time at 500 Hz, 1 kHz (REAL_TIME_REPEATS times, the run of median p99 reported) and
 2 kHz, default and baseline interleaved, REAL_TIME_SECONDS each (LONG_REAL_TIME_SECONDS with
 --long): the state-to-command latency (the plant's joint_states publish to its receipt of
@@ -77,9 +78,11 @@ LOCKSTEP_VARIANTS = {
                                   ('plant', 'distributor', 'kinematics', 'trajectory')},
                                  RECORDED),
 }
-# run REPEATS times, interleaved: the default, the baseline and the default's processes with
-# the loop over DDS (what the intra-process wiring gives, on a host whose speed drifts)
-REPEATED = ('default', 'baseline', f'layout_{DDS_LOOP_LAYOUT}')
+# run REPEATS times, interleaved (on a host whose speed drifts): the default, the baseline,
+# the default's processes with the loop over DDS (what the intra-process wiring gives), with
+# asynchronous publication and with the feed-forward taken per sample
+REPEATED = ('default', 'baseline', f'layout_{DDS_LOOP_LAYOUT}', 'async_publication',
+            'feedforward_per_sample')
 # label -> what a variant adds to the environment of the chain's processes
 LOCKSTEP_ENV = {'async_publication': {'RMW_FASTRTPS_PUBLICATION_MODE': 'ASYNCHRONOUS'}}
 
