@@ -209,9 +209,11 @@ def real_time_trajectory(ros_node, tmp_path, namespace, more=()):
     commands = ros_node.create_publisher(JointState, f'/{namespace}/joint_command',
                                          qos.REALTIME)
     # state_timeout: this process publishes the states, and a pause of its own (its garbage
-    # collector after the whole suite) must not read as a plant that stopped
+    # collector after the whole suite) must not read as a plant that stopped.  A tick per
+    # period (5 ms): the supervision tests expect the hold within a tick of the error, and
+    # the default 10 periods are 50 ms at this rate
     settings = ['lockstep:=false', 'use_sim_time:=false', 'rate:=200.0', 'state_timeout:=1.0',
-                *more]
+                'publish_period_steps:=1', *more]
     proc = NodeProcess('redelta_nodes', 'trajectory', log_dir=tmp_path, label=namespace,
                        ros_args=['--params-file', str(NODES / 'trajectory.yaml'),
                                  *[a for setting in settings for a in ('-p', setting)],

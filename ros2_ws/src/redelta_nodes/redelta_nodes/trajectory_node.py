@@ -80,7 +80,8 @@ def parameter_specs():
              '(lockstep: of the clock); goals take effect as late', (0, 90), read_only=True),
         Spec('publish_period_steps', 10, 'real time: the timer ticks every this many periods; '
              'each tick publishes every reference on the rate grid up to lookahead periods '
-             'ahead that is not out yet, and supervises once', (1, 50), read_only=True),
+             'ahead that is not out yet, and supervises once (10 periods: 10 ms at 1 kHz; '
+             'fewer at low rates for a finer supervision)', (1, 50), read_only=True),
         Spec('max_clock_jump', 100, 'lockstep: a /clock more than this many steps after the '
              'last one is dropped (the plant advances it by its clock_period_steps)',
              (1, 100000), read_only=True),
