@@ -1,6 +1,8 @@
 """trajectory node alone: lockstep references running ahead of /clock and equal to the core
 plan, goals (accepted, unreachable, non-finite, wrong frame) and parameter rejection."""
 
+import re
+
 import numpy as np
 import pytest
 from node_support import ros_node_fixture  # noqa: F401
@@ -276,7 +278,14 @@ def test_real_time_start_hold_and_resume(ros_node, tmp_path):
         future = client.call_async(Trigger.Request())
         spin_until(ros_node, future.done, 10.0, 'resume answer', [proc])
         assert future.result().success, future.result().message
-        assert 'resumed at cycle 0 waypoint 0' in future.result().message
+        # from where the hold interrupted the task: which waypoint that is depends on when
+        # this process's states showed the error (a dwell at waypoint 0 makes it 1)
+        interrupted = re.search(r'following error [^;]*; a goal or the resume service goes '
+                                r'on from cycle (\d+) waypoint (\d+)', proc.output())
+        assert interrupted, proc.output()
+        assert interrupted.group(1) == '0' and int(interrupted.group(2)) <= 1, proc.output()
+        assert future.result().message == 'resumed at cycle {} waypoint {}'.format(
+            *interrupted.groups()), proc.output()
         count = len(refs)
 
         def resumed_moved():

@@ -69,6 +69,8 @@ class HoldSupervision:
             self.holds += 1
             text = (f'holding at the measured pose: {reason}; a goal or the resume service '
                     'goes on')
+            if self.hold['task'] is not None:
+                text += ' from cycle {} waypoint {}'.format(*self.hold['task'])
             self.get_logger().warning(text)
         else:
             text = f'holding at the measured pose: {reason}'
