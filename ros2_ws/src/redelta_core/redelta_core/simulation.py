@@ -111,8 +111,6 @@ class PlantSimulator:
                        float(self.friction.smoothing))
         self._next = np.empty(6)        # (p, v) after a step, written by the kernel
         self._no_force = np.zeros(3)    # read only by the kernels
-        # measure()'s workspace: the IK closures and the arguments of their 2n angles
-        self._closure, self._atan2_args = np.empty((n, 2)), np.empty((2, 2 * n))
         self.position = np.array(position, dtype=float)
         robot.inverse_kinematics(self.position)   # raises UnreachableError naming the arm
         self.velocity = np.zeros(3) if velocity is None else np.array(velocity, dtype=float)
@@ -205,11 +203,7 @@ class PlantSimulator:
         """
         c = self.robot.constants
         point = point_kernels.kernel_input(self.position)
-        closure, atan2_args = self._closure, self._atan2_args
-        self._check(point_kernels.arm_closures(point, c.point_geometry, closure, atan2_args),
-                    point)
-        # numpy's arctan2, as the model's: its SIMD result differs from libm's in the last bit
-        angles = np.arctan2(atan2_args[0], atan2_args[1])
+        angles, closure = self.robot._point_angles(point)     # raises UnreachableError
         q, qdot = np.empty(self.robot.n), np.empty(self.robot.n)
         point_kernels.joint_state(point, point_kernels.kernel_input(self.velocity), angles,
                                   closure, c.point_geometry, c.point_inertia,

@@ -74,8 +74,8 @@ NS = 1_000_000_000
 WINDOW = 20000          # solve times kept for the percentiles
 RESEND_ANSWER_S = 0.005  # lockstep: a re-sent state is answered at most this often
 EVENTS_KEPT = 20
-# lockstep: samples taken per feed-forward topic in one catch-up, past the sample that woke
-# it: a burst is lookahead + 1 samples (51 by default); a flood waits for later dispatches
+# samples taken per feed-forward topic in one catch-up, past the sample that woke it: a
+# lockstep burst is lookahead + 1 samples (51 by default); a flood waits for later dispatches
 BACKLOG_LIMIT = 200
 
 
@@ -127,8 +127,8 @@ def parameter_specs():
         Spec('buffer_capacity', 20000, 'lockstep: references and feedforwards kept per topic '
              'for steps still to come', (100, 10000000), read_only=True),
         Spec('feedforward_batches', True, 'the callback of a reference or feedforward takes '
-             'every sample waiting in both readers (at most 200 each; false: one executor '
-             'dispatch per sample)', read_only=True),
+             f'every sample waiting in both readers (at most {BACKLOG_LIMIT} each; false: one '
+             'executor dispatch per sample)', read_only=True),
         *interface_specs(),
         executor_spec(),
     ]
