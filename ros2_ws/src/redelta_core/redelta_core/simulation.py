@@ -58,20 +58,25 @@ def failed_mask(n, indices):
     return failed
 
 
-def applied_torque(robot, tau, failed):
+def applied_torque(robot, tau, failed, limits=None):
     """Torque the actuators really apply for a command ``tau`` (n,) N m: non-finite -> 0,
     saturated at ``robot``'s limits, ``failed`` (n,) bool actuators 0.  Returns (applied,
-    limited mask: saturated or non-finite).  Shared by every plant engine.
+    limited mask: saturated or non-finite).  Shared by every plant engine; ``limits``: the
+    pair (torque_min, torque_max) as kernel arrays, when the caller keeps them (a plant's
+    step), else taken from ``robot``.
     """
     n = robot.n
-    kernel_array = point_kernels.kernel_array
-    raw = kernel_array(tau)
+    raw = point_kernels.kernel_input(tau)
     if raw.shape != (n,):
-        raw = kernel_array(np.broadcast_to(raw, (n,)))
+        raw = point_kernels.kernel_array(np.broadcast_to(raw, (n,)))
+    if limits is None:
+        limits = (point_kernels.kernel_array(robot.torque_min),
+                  point_kernels.kernel_array(robot.torque_max))
+    if (type(failed) is not np.ndarray or failed.dtype != np.bool_
+            or not failed.flags.c_contiguous):
+        failed = np.array(failed, dtype=bool)
     applied, limited = np.empty(n), np.empty(n, dtype=bool)
-    point_kernels.limit_torque(raw, kernel_array(robot.torque_min),
-                               kernel_array(robot.torque_max), np.array(failed, dtype=bool),
-                               applied, limited)
+    point_kernels.limit_torque(raw, *limits, failed, applied, limited)
     return applied, limited
 
 
@@ -118,6 +123,8 @@ class PlantSimulator:
         self.velocity_noise = float(velocity_noise)
         self._rng = np.random.default_rng(seed)
         self.failed = np.zeros(robot.n, dtype=bool)
+        self._limits = (point_kernels.kernel_array(robot.torque_min),
+                        point_kernels.kernel_array(robot.torque_max))
         self.applied = np.zeros(robot.n)
         # of the last command given to step() (also one whose step raised): saturated or
         # non-finite entries, (n,) bool
@@ -142,7 +149,7 @@ class PlantSimulator:
         """Torque the actuators really apply for a command ``tau`` (n,)
         (:func:`applied_torque`); returns (applied, limited mask).
         """
-        return applied_torque(self.robot, tau, self.failed)
+        return applied_torque(self.robot, tau, self.failed, self._limits)
 
     def acceleration(self, p, v, tau, external_force=None):
         """pddot (3,) m/s^2 at (p (3,) m, v (3,) m/s) with applied torque tau (n,) N m plus
