@@ -1,6 +1,7 @@
 """Intra-process delivery (redelta_nodes.intra_process): a wired subscription gets each sample
 of its publisher once, as the same bytes, after the publishing callback has returned, and
-nothing from other writers on the domain."""
+nothing from other writers on the domain; once anything is wired, the DDS writes wait until
+every posted callback has run, in their order."""
 
 import time
 
@@ -49,6 +50,41 @@ def test_the_bus_drains_again_after_a_callback_raised():
     assert bus.drain() == 1 and seen == [1]
 
 
+def test_deferred_writes_wait_for_every_posted_callback_and_keep_their_order():
+    bus = IntraProcessBus()
+    seen = []
+
+    def step(k):
+        seen.append(('step', k))
+        bus.defer(seen.append, ('write', k))
+        if k < 3:
+            bus.post(step, k + 1)       # the next step's input: runs before any write
+
+    bus.defer(seen.append, ('write', 0))
+    assert bus.pending                  # a write alone is pending too
+    bus.post(step, 1)
+    assert bus.drain() == 3
+    assert seen == [('step', 1), ('step', 2), ('step', 3),
+                    ('write', 0), ('write', 1), ('write', 2), ('write', 3)]
+    assert bus.writes == 4 and bus.write_cpu_s >= 0.0 and not bus.pending
+
+
+def test_a_deferred_write_that_raises_leaves_the_later_ones_for_the_next_drain():
+    bus = IntraProcessBus()
+    seen = []
+
+    def broken(_):
+        raise RuntimeError('context gone')
+
+    bus.defer(seen.append, 1)
+    bus.defer(broken, 2)
+    bus.defer(seen.append, 3)
+    with pytest.raises(RuntimeError):
+        bus.drain()
+    assert seen == [1] and bus.pending
+    assert bus.drain() == 0 and seen == [1, 3] and bus.writes == 2
+
+
 def _spin_for(executor, predicate, timeout):
     deadline = time.monotonic() + timeout
     while not predicate():
@@ -79,8 +115,9 @@ def test_a_wired_subscription_takes_its_publisher_only_and_each_sample_once(ros_
         reader.create_subscription(JointState, 'loop_probe', observed.append, profile, raw=True)
         plain = writer.create_publisher(JointState, 'plain_probe', profile)
         assert not hasattr(plain, 'wired')
+        assert not BUS.deferring
         assert connect([writer, reader]) == [('/delta/loop_probe', 'loop_writer', 'loop_reader')]
-        assert reader.loop_subscriptions == []
+        assert reader.loop_subscriptions == [] and BUS.deferring
         for node in (writer, reader, ros_node):
             executor.add_node(node)
         # the wired reader's DDS endpoint is gone; the wired one is counted instead
@@ -88,10 +125,12 @@ def test_a_wired_subscription_takes_its_publisher_only_and_each_sample_once(ros_
         assert publisher.get_subscription_count() == 2
 
         sample = serialize_message(JointState(name=['a'], position=[1.5]))
+        writes = BUS.writes
         publisher.publish(sample)
         assert received == [] and BUS.pending       # not inside the publisher's call
+        assert BUS.writes == writes                 # nor its DDS write
         BUS.drain()
-        assert received == [sample]
+        assert received == [sample] and BUS.writes == writes + 1
 
         # another writer on the domain reaches the DDS reader, never the wired subscription
         stranger = ros_node.create_publisher(JointState, 'loop_probe', profile)
@@ -111,6 +150,7 @@ def test_a_wired_subscription_takes_its_publisher_only_and_each_sample_once(ros_
         assert reader.guard.counts == {'loop_probe': 1} and received == [sample]
     finally:
         BUS.drain()
+        BUS.deferring = False           # the bus is the process's: the next tests' nodes
         executor.shutdown()
         writer.destroy_node()
         reader.destroy_node()

@@ -201,6 +201,9 @@ class DistributorNode(ControlNode):
         self.solve_times = RollingWindow(WINDOW)
         self.compute_times = RollingWindow(WINDOW)  # s, state in to command out, publish included
         self.publish_times = RollingWindow(WINDOW)  # s, of which the command's publish
+        # s, the CPU time of this thread over the same span: the wall time above also holds
+        # the time the thread waited for a core (two cores, four busy processes)
+        self.compute_cpu_times = RollingWindow(WINDOW)
         self.steps = 0
         self.status_counts = {s.value: 0 for s in DistributionStatus}
         self.last_result = None
@@ -430,6 +433,7 @@ class DistributorNode(ControlNode):
         no robot pose has).
         """
         started = time.perf_counter()
+        started_cpu = time.thread_time()
         try:
             state = self.state_estimator.estimate(q, qd)
         except (ValueError, np.linalg.LinAlgError) as exc:
@@ -464,6 +468,7 @@ class DistributorNode(ControlNode):
             self.pub.publish(self.command)
         self.last_command = (ns, tau)
         done = time.perf_counter()
+        self.compute_cpu_times.add(time.thread_time() - started_cpu)
         self.compute_times.add(done - started)
         self.publish_times.add(done - published)
         if result.status in (DistributionStatus.INFEASIBLE, DistributionStatus.INVALID_INPUT):
@@ -494,6 +499,8 @@ class DistributorNode(ControlNode):
             'compute_time_p50_us': f'{self.compute_times.percentiles(50)[0] * 1e6:.1f}'
             if k else 'nan',
             'publish_time_p50_us': f'{self.publish_times.percentiles(50)[0] * 1e6:.1f}'
+            if k else 'nan',
+            'compute_cpu_p50_us': f'{self.compute_cpu_times.percentiles(50)[0] * 1e6:.1f}'
             if k else 'nan',
             'saturated_steps': self.status_counts['saturated'],
             'infeasible_steps': self.status_counts['infeasible'],

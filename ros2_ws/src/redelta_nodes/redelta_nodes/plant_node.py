@@ -52,6 +52,7 @@ from .command_interface import CommandInterface, interface_specs
 from .common import (DEFAULT_NAMESPACE, ERROR, OK, STEADY, WARN, Diagnostics, DropCounter,
                      ThrottledLog, executor_spec, run_node)
 from .conversions import MessageError, ns_to_stamp, read_wrench, stamp_problem
+from .intra_process import BUS
 from . import rolling_window
 from .node_base import ControlNode, PublisherWatch
 from .parameters import (ParameterSet, Spec, StartupError, finite_vector,
@@ -179,7 +180,9 @@ class PlantNode(ControlNode):
         self.state_pub = self.create_publisher(JointState, self.interface.state_topic,
                                                qos.control_writer(self.lockstep),
                                                intra_process=True)
-        self.pose_pub = self.create_publisher(PoseStamped, 'platform_pose', qos.MONITOR)
+        # intra-process only for its write to wait with the others (intra_process.py)
+        self.pose_pub = self.create_publisher(PoseStamped, 'platform_pose', qos.MONITOR,
+                                              intra_process=True)
         self.clock_pub = self.create_publisher(Clock, '/clock', qos.control(self.lockstep)) \
             if self.lockstep else None
         self.create_subscription(self.interface.command_type, self.command_topic,
@@ -192,6 +195,9 @@ class PlantNode(ControlNode):
         self.step_walls = RollingWindow(WINDOW)
         self.step_computes = RollingWindow(WINDOW)
         self.publish_times = RollingWindow(WINDOW)     # s, the publishes of a step's state
+        # s, this thread's CPU time of a step (lockstep) or tick (real time), publishes
+        # included: the wall times also hold the waits for a core
+        self.step_cpu_times = RollingWindow(WINDOW)
         self.latencies = RollingWindow(WINDOW)
         self.latency_max = 0.0
         # real time: when each recent state was published (time.time_ns), by step modulo
@@ -310,6 +316,7 @@ class PlantNode(ControlNode):
         if self.params['max_steps'] and self.sim.steps >= self.params['max_steps']:
             return                          # finished
         wall = time.perf_counter()
+        cpu = time.thread_time()
         step_wall = wall - self.published_wall
         if self.first_wall is None:
             self.first_wall, self.first_step = wall, self.sim.steps
@@ -319,6 +326,7 @@ class PlantNode(ControlNode):
         self._step(tau)
         self._publish_state()
         self.last_step_wall = time.perf_counter()
+        self.step_cpu_times.add(time.thread_time() - cpu)
         self.step_computes.add(self.last_step_wall - wall)
 
     def _step(self, tau):
@@ -423,12 +431,14 @@ class PlantNode(ControlNode):
         elif event == 'released':
             self.get_logger().info('commands fresh again: leaving the safe stop')
         wall = time.perf_counter()
+        cpu = time.thread_time()
         if self.first_wall is None:
             self.first_wall, self.first_step = wall, self.sim.steps
         for _ in range(due):
             self._step(tau)
         self._publish_state()
         self.last_step_wall = time.perf_counter()
+        self.step_cpu_times.add(time.thread_time() - cpu)
 
     # ------------------------------------------------------------------ status
     def _values(self):
@@ -460,6 +470,12 @@ class PlantNode(ControlNode):
             values['step_wall_p99_us'] = f'{p99 * 1e6:.1f}'
         if self.lockstep and len(self.step_computes):
             values['step_compute_p50_us'] = f'{self.step_computes.percentiles(50)[0] * 1e6:.1f}'
+        if len(self.step_cpu_times):
+            values['step_cpu_p50_us'] = f'{self.step_cpu_times.percentiles(50)[0] * 1e6:.1f}'
+        if BUS.writes and steps:
+            # this process's DDS copies for observers, made after its steps (intra_process.py)
+            values['deferred_writes'] = BUS.writes
+            values['deferred_write_cpu_per_step_us'] = f'{BUS.write_cpu_s / steps * 1e6:.1f}'
         if len(self.publish_times):
             values['step_publish_p50_us'] = f'{self.publish_times.percentiles(50)[0] * 1e6:.1f}'
         if self.latencies.count:
