@@ -16,7 +16,10 @@ wired inside the process, and with a reference per period, each taken by its own
 dispatch (REFERENCES_EVERY_STEP) instead of in batches.  Nodes are the installed executables
 (redelta_nodes/container for a shared process) plus the recording monitor of
 redelta_bringup.chain in this process, with the CPU time of every process per simulated
-step."""
+step.  Per step, ``*_compute_p50_us`` and ``plant_step_compute_p50_us`` are wall-clock time
+from the node's input in to its output out, ``*_cpu_p50_us`` the CPU time of its thread over
+the same span; in a wired process the observers' DDS copies are made after the steps,
+``deferred_write_cpu_per_step_us`` (docs/nodes.md)."""
 
 import os
 import shutil
