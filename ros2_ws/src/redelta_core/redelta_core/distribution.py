@@ -61,6 +61,7 @@ from numpy.typing import ArrayLike
 from .errors import UnreachableError
 from . import distribution_kernel
 from .closed_form import weighted_min_norm
+from .distribution_input import float_array, validated_input
 from .distribution_result import DistributionResult, DistributionStatus, weighting_diagonal
 from .point_kernels import kernel_input
 from .qp_solvers import DUAL_NEWTON_ITERATIONS, INFEASIBLE, SOLVERS, make_solver
@@ -87,21 +88,6 @@ def _beyond_message(wrench, residual):
     w0, w1, w2 = wrench.tolist()
     return (f'W = [{w0:.6g}, {w1:.6g}, {w2:.6g}] N is beyond the torque box: least-squares '
             f'best effort, residual {residual:.6g} N')
-
-
-def _float_array(value, shape):
-    """Whether ``value`` is a real floating-point numpy array of ``shape``."""
-    return isinstance(value, np.ndarray) and value.shape == shape and value.dtype.kind == 'f'
-
-
-def _real_array(value):
-    """``value`` as a float array; TypeError for complex values (numpy would silently drop the
-    imaginary part) and whatever numpy raises for non-numeric ones.
-    """
-    array = np.asarray(value)
-    if np.iscomplexobj(array):
-        raise TypeError('complex values')
-    return np.asarray(array, dtype=float)
 
 
 class TorqueDistributor:
@@ -246,20 +232,20 @@ class TorqueDistributor:
         compiled = self.compiled_route and (self.method == 'pinv' or self.fast_path)
         # float arrays of the right shapes go to the compiled route as they are; anything
         # else is validated first (the messages of bad input are the general route's)
-        if compiled and _float_array(W, (3,)):
+        if compiled and float_array(W, (3,)):
             given = jacobian
-            if given is None and _float_array(p, (3,)):
+            if given is None and float_array(p, (3,)):
                 try:
                     given, _ = self.robot.jacobian_and_mass(p)    # one compiled evaluation
                 except UnreachableError:
                     given = None            # the general route says why
-            if _float_array(given, (self.n, 3)):
+            if float_array(given, (self.n, 3)):
                 result = self._solve_compiled(given, W, start)
                 if result is not None:
                     return result
                 compiled = False            # tried: the general route takes it
                 jacobian = given            # J(p) evaluated once (validated below as J)
-        J, wrench, problem = self._validate(p, W, jacobian)
+        J, wrench, problem = validated_input(self.robot, p, W, jacobian)
         if problem is not None:
             tau = np.zeros(self.n)
             self._tau_prev = tau.copy()
@@ -323,37 +309,6 @@ class TorqueDistributor:
         self._tau_prev = tau
         return DistributionResult(tau, status, out[:3], time.perf_counter() - start,
                                   float(out[3]), message, name)
-
-    def _validate(self, p, W, jacobian):
-        """(J, W, None) or (None, None, reason) for malformed or non-finite input."""
-        try:
-            wrench = _real_array(W)
-        except (TypeError, ValueError) as exc:
-            return None, None, f'W: not a numeric (3,) array ({exc})'
-        if wrench.shape != (3,):
-            return None, None, f'W: expected shape (3,), got {wrench.shape}'
-        if not np.isfinite(wrench).all():
-            return None, None, f'W: non-finite wrench {wrench.tolist()} N'
-        if jacobian is None:
-            try:
-                point = _real_array(p)
-                if point.shape != (3,) or not np.isfinite(point).all():
-                    return None, None, f'p: expected 3 finite coordinates (m), got {p!r}'
-                J, _ = self.robot.jacobian_and_mass(point)     # one compiled evaluation
-            except UnreachableError as exc:
-                return None, None, f'p: {exc}'
-            except (TypeError, ValueError) as exc:
-                return None, None, f'p: {exc}'
-        else:
-            try:
-                J = _real_array(jacobian)
-            except (TypeError, ValueError) as exc:
-                return None, None, f'jacobian: not numeric ({exc})'
-            if J.shape != (self.n, 3):
-                return None, None, f'jacobian: expected shape ({self.n}, 3), got {J.shape}'
-        if not np.isfinite(J).all():
-            return None, None, 'jacobian: non-finite entries (singular or unreachable pose)'
-        return J, wrench, None
 
     def _bounds(self):
         """Per-call box [lb, ub] and the preload/rate conflicts (indices) it had to resolve."""
