@@ -1,25 +1,27 @@
 """The node chain, lockstep and real time, in the default layout and side by side against the
 baseline (one process per node).  Lockstep at 1 kHz: the real-time factor of the default
 configuration (layout DEFAULT_LAYOUT, the demo's recording monitor), of the baseline, and of
-the default with the plant-distributor loop over DDS (DDS_LOOP_LAYOUT), with Fast DDS's
-asynchronous publication and with its feed-forward taken per sample, REPEATS times each,
-interleaved (median, min, max), then each other layout and tuning once.
-Real time at 500 Hz, 1 kHz (REAL_TIME_REPEATS times, the run of median p99 reported) and
-2 kHz, default and baseline interleaved, REAL_TIME_SECONDS each (LONG_REAL_TIME_SECONDS with
---long): the state-to-command latency (the plant's joint_states publish to its receipt of
-the command stamped with that state's stamp), the fraction of states answered before the
-plant's next step, safe stops (of which the hold before the first command) and how late the
-plant's ticks came; then 1 kHz under SCHED_FIFO where this machine permits it, with the
-default's two processes pinned to a CPU each (PINNED_CPUS, taskset), in one process, in the
-default's processes with the plant-distributor loop over DDS (DDS_LOOP_LAYOUT) instead of
-wired inside the process, and with a reference per period, each taken by its own executor
-dispatch (REFERENCES_EVERY_STEP) instead of in batches.  Nodes are the installed executables
-(redelta_nodes/container for a shared process) plus the recording monitor of
-redelta_bringup.chain in this process, with the CPU time of every process per simulated
-step.  Per step, ``*_compute_p50_us`` and ``plant_step_compute_p50_us`` are wall-clock time
-from the node's input in to its output out, ``*_cpu_p50_us`` the CPU time of its thread over
-the same span; in a wired process the observers' DDS copies are made after the steps,
-``deferred_write_cpu_per_step_us`` (docs/nodes.md)."""
+the default with the plant-distributor loop over DDS (DDS_LOOP_LAYOUT), with each DDS copy
+of the wired loop written at once (IMMEDIATE_LAYOUT) instead of after the deliveries, with
+Fast DDS's asynchronous publication and with its feed-forward taken per sample, REPEATS times
+each, interleaved (median, min, max), then each other layout and tuning once.
+Real time at 500 Hz, 1 kHz (REAL_TIME_REPEATS times, the run of median p99 reported, and
+IMMEDIATE_LAYOUT interleaved with them) and 2 kHz, default and baseline interleaved,
+REAL_TIME_SECONDS each (LONG_REAL_TIME_SECONDS with --long): the state-to-command latency
+(the plant's joint_states publish to its receipt of the command stamped with that state's
+stamp), the fraction of states answered before the plant's next step, safe stops (of which
+the hold before the first command) and how late the plant's ticks came; then 1 kHz under
+SCHED_FIFO where this machine permits it, with the default's two processes pinned to a CPU
+each (PINNED_CPUS, taskset), in one process, in the default's processes with the
+plant-distributor loop over DDS (DDS_LOOP_LAYOUT) instead of wired inside the process, and
+with a reference per period, each taken by its own executor dispatch (REFERENCES_EVERY_STEP)
+instead of in batches.  Nodes are the installed executables (redelta_nodes/container for a
+shared process) plus the recording monitor of redelta_bringup.chain in this process, with
+the CPU time of every process per simulated step.  Per step, ``*_compute_p50_us`` and
+``plant_step_compute_p50_us`` are wall-clock time from the node's input in to its output
+out, ``*_cpu_p50_us`` the CPU time of its thread over the same span; in a wired process the
+observers' DDS copies are made after the steps, ``deferred_write_cpu_per_step_us``
+(docs/nodes.md)."""
 
 import os
 import shutil
@@ -38,6 +40,8 @@ CYCLES = 2
 BASELINE_LAYOUT = 'processes'
 # the default's process groups with the plant-distributor loop over DDS (real time, once)
 DDS_LOOP_LAYOUT = 'control_process'
+# the default's wiring with each DDS copy written at once (what deferring them gives)
+IMMEDIATE_LAYOUT = 'control_loop_immediate_writes'
 REPEATS = 3
 REAL_TIME_SECONDS = 20.0
 # 1 kHz real time, default and baseline interleaved: the figures are those of the run with
@@ -84,8 +88,8 @@ LOCKSTEP_VARIANTS = {
 # run REPEATS times, interleaved (on a host whose speed drifts): the default, the baseline,
 # the default's processes with the loop over DDS (what the intra-process wiring gives), with
 # asynchronous publication and with the feed-forward taken per sample
-REPEATED = ('default', 'baseline', f'layout_{DDS_LOOP_LAYOUT}', 'async_publication',
-            'feedforward_per_sample')
+REPEATED = ('default', 'baseline', f'layout_{DDS_LOOP_LAYOUT}', f'layout_{IMMEDIATE_LAYOUT}',
+            'async_publication', 'feedforward_per_sample')
 # label -> what a variant adds to the environment of the chain's processes
 LOCKSTEP_ENV = {'async_publication': {'RMW_FASTRTPS_PUBLICATION_MODE': 'ASYNCHRONOUS'}}
 
@@ -257,15 +261,20 @@ def run(output_dir, long=False):
 
     for rate in RATES:
         repeats = REAL_TIME_REPEATS if rate == 1000.0 else 1
-        runs = {'default': [], 'baseline': []}
+        runs = {'default': [], 'baseline': [], 'immediate': []}
         for repeat in range(repeats):
             runs['default'].append(real_time(rate, DEFAULT_LAYOUT, f'default_{repeat}'))
             runs['baseline'].append(real_time(rate, BASELINE_LAYOUT, f'baseline_{repeat}'))
+            if repeats > 1:
+                runs['immediate'].append(real_time(rate, IMMEDIATE_LAYOUT,
+                                                   f'immediate_{repeat}'))
         key = f'real_time_{rate:g}hz'
         result[key], baseline[key] = _median_run(runs['default']), _median_run(runs['baseline'])
         if repeats > 1:
             result[f'{key}_repeats'] = _repeat_summary(runs['default'])
             baseline[f'{key}_repeats'] = _repeat_summary(runs['baseline'])
+            result[f'{key}_immediate_writes'] = _median_run(runs['immediate'])
+            result[f'{key}_immediate_writes_repeats'] = _repeat_summary(runs['immediate'])
     result['baseline'] = baseline
     permitted = fifo_permitted()
     result['scheduling'] = {'sched_fifo_permitted': permitted, 'priority': FIFO_PRIORITY}

@@ -156,6 +156,29 @@ def test_a_wired_subscription_takes_its_publisher_only_and_each_sample_once(ros_
         reader.destroy_node()
 
 
+def test_without_deferred_writes_each_dds_write_is_made_at_once(ros_node):
+    from redelta_nodes.node_base import ControlNode
+    writer = ControlNode('loop_writer', namespace='delta')
+    reader = ControlNode('loop_reader', namespace='delta')
+    try:
+        profile = qos.control(True)
+        publisher = writer.create_publisher(JointState, 'loop_probe', profile, intra_process=True)
+        reader.create_subscription(JointState, 'loop_probe', lambda _: None, profile, raw=True,
+                                   intra_process=True)
+        assert len(connect([writer, reader], deferred_writes=False)) == 1
+        assert not BUS.deferring
+        writes = BUS.writes
+        publisher.publish(serialize_message(JointState(name=['a'], position=[1.5])))
+        assert BUS.pending and BUS.writes == writes     # the delivery waits, the write not
+        BUS.drain()
+        assert BUS.writes == writes and not BUS.pending
+    finally:
+        BUS.drain()
+        BUS.deferring = False
+        writer.destroy_node()
+        reader.destroy_node()
+
+
 def test_connect_leaves_endpoints_of_other_topics_alone(ros_node):
     from redelta_nodes.node_base import ControlNode
     writer = ControlNode('loop_writer', namespace='delta')

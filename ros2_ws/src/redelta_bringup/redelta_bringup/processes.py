@@ -123,9 +123,12 @@ def scheduled(command, priority=None, cpus=None):
 def container_command(specs, intra_process=False):
     """The command that runs the nodes of ``specs`` in one process (redelta_nodes/container),
     each with its own parameter file and overrides; ``intra_process``: with the control loop
-    wired inside the process (``container --intra-process``).
+    wired inside the process (``container --intra-process``; 'immediate_writes':
+    ``--intra-process-immediate-writes``).
     """
-    cmd = [str(find_executable('container'))] + (['--intra-process'] if intra_process else [])
+    flags = {False: [], True: ['--intra-process'],
+             'immediate_writes': ['--intra-process-immediate-writes']}[intra_process]
+    cmd = [str(find_executable('container'))] + flags
     for spec in specs:
         cmd += ['--node', spec.executable] + spec.ros_arguments()
     return cmd
@@ -138,10 +141,13 @@ LAYOUTS = {
     'one_process': (NODES,),
     'control_process': (('plant', 'distributor'), ('kinematics', 'trajectory')),
     'control_loop': (('plant', 'distributor'), ('kinematics', 'trajectory')),
+    # control_loop with each DDS copy written at once (the benchmark's comparison)
+    'control_loop_immediate_writes': (('plant', 'distributor'), ('kinematics', 'trajectory')),
 }
 # Layouts whose shared processes wire the control loop inside the process: joint_states and
 # joint_command between plant and distributor without DDS (redelta_nodes.intra_process).
-INTRA_PROCESS_LAYOUTS = frozenset({'control_loop'})
+INTRA_PROCESS_LAYOUTS = frozenset({'control_loop', 'control_loop_immediate_writes'})
+IMMEDIATE_WRITE_LAYOUTS = frozenset({'control_loop_immediate_writes'})
 # What the demo and the bench's default run (docs/benchmarks.md, chain: why this one).
 DEFAULT_LAYOUT = 'control_loop'
 

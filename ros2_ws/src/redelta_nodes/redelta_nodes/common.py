@@ -131,7 +131,8 @@ def run_nodes(factories, args=None, name='redelta node', intra_process=False):
     """:func:`run_node` for several nodes in one process: each of ``factories`` builds one
     node (in order), and one executor spins them all.  Their ``executor`` parameters must
     agree (a StartupError names them otherwise).  ``intra_process``: wire their control loop
-    inside the process (:func:`redelta_nodes.intra_process.connect`).
+    inside the process (:func:`redelta_nodes.intra_process.connect`), with the DDS copies
+    written after the deliveries unless it is 'immediate_writes'.
     """
     stop = init_ros(args)
     nodes = []
@@ -140,7 +141,8 @@ def run_nodes(factories, args=None, name='redelta node', intra_process=False):
         for factory in factories:
             nodes.append(factory())
         if intra_process:
-            for topic, publishing, subscribing in connect(nodes):
+            deferred = intra_process != 'immediate_writes'
+            for topic, publishing, subscribing in connect(nodes, deferred):
                 nodes[0].get_logger().info(f'intra-process: {topic} from {publishing} to '
                                            f'{subscribing}')
         kinds = {}

@@ -19,7 +19,9 @@ executables (``ros2 run redelta_nodes plant``), with the same parameters; their
 process (:mod:`redelta_nodes.intra_process`): the plant's joint_states go straight to the
 distributor and its joint_command straight back, the trajectory's reference straight to the
 kinematics node (lockstep), all still published over DDS for everyone else; a wired reader
-takes its topic from nobody else.
+takes its topic from nobody else.  The DDS copies of the wired topics are written once the
+process has run the deliveries; ``--intra-process-immediate-writes`` wires the same way but
+writes each copy at once (what the benchmark compares the default with).
 
 Why: between two nodes of one process a message does not cross a process boundary, and one
 executor wakes instead of one per node; intra-process, the loop does not wait for DDS at all.
@@ -42,6 +44,10 @@ NODE_CLASSES = {
 
 
 INTRA_PROCESS_FLAG = '--intra-process'
+IMMEDIATE_WRITES_FLAG = '--intra-process-immediate-writes'
+# what parse_arguments returns as ``intra_process`` for each flag
+INTRA_PROCESS_MODES = {INTRA_PROCESS_FLAG: 'deferred_writes',
+                       IMMEDIATE_WRITES_FLAG: 'immediate_writes'}
 
 
 class UsageError(ValueError):
@@ -50,15 +56,16 @@ class UsageError(ValueError):
 
 def parse_arguments(argv):
     """(global arguments, [(node name, its cli_args)], intra_process) from ``argv`` (without
-    the program name).  Raises UsageError.
+    the program name); ``intra_process`` is None or the mode of its flag
+    (INTRA_PROCESS_MODES).  Raises UsageError.
     """
     global_args, nodes = [], []
     words = list(argv)
-    intra_process = False
+    intra_process = None
     i = 0
     while i < len(words):
-        if words[i] == INTRA_PROCESS_FLAG and not nodes:
-            intra_process = True
+        if words[i] in INTRA_PROCESS_MODES and not nodes:
+            intra_process = INTRA_PROCESS_MODES[words[i]]
             i += 1
             continue
         if words[i] == '--node':
@@ -74,7 +81,8 @@ def parse_arguments(argv):
         (nodes[-1][1] if nodes else global_args).append(words[i])
         i += 1
     if not nodes:
-        raise UsageError('no --node given; usage: container [--intra-process] '
+        raise UsageError('no --node given; usage: container [--intra-process | '
+                         '--intra-process-immediate-writes] '
                          '[--ros-args GLOBAL...] --node NAME [--ros-args ARGS...] '
                          '[--node NAME ...]')
     for _, cli_args in nodes:

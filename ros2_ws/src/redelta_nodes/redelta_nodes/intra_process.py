@@ -138,12 +138,13 @@ class LoopPublisher:
         return getattr(self.publisher, name)
 
 
-def connect(nodes):
+def connect(nodes, deferred_writes=True):
     """Wire every intra-process subscription of ``nodes`` (ControlNodes) to the first
     intra-process publisher of another of ``nodes`` with the same topic and type, and destroy
-    its DDS reader; if anything was wired, the DDS writes of the nodes' intra-process
-    publishers wait for their bus to have run the posted callbacks from then on
-    (``IntraProcessBus.deferring``).  Returns [(topic, publishing node, subscribing node)].
+    its DDS reader; if anything was wired and ``deferred_writes``, the DDS writes of the
+    nodes' intra-process publishers wait for their bus to have run the posted callbacks from
+    then on (``IntraProcessBus.deferring``; False: each at once, as before the bus deferred
+    them, for comparison).  Returns [(topic, publishing node, subscribing node)].
     """
     publishers = {}
     for node in nodes:
@@ -164,7 +165,7 @@ def connect(nodes):
             subscribing.loop_subscriptions.remove(endpoint)
             subscribing.destroy_subscription(subscription)
             wired.append((publisher.topic_name, publishing.get_name(), subscribing.get_name()))
-    if wired:
+    if wired and deferred_writes:
         for node in nodes:
             for publisher in node.loop_publishers:
                 publisher.bus.deferring = True
