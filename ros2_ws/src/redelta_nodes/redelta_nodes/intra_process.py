@@ -24,9 +24,11 @@ type a publisher of another node of the process has is fed by that publisher dir
   writes when it has run every posted callback: the wired reader starts on a sample before
   the process pays for the copies its observers get.  A write to a reader in another
   process wakes that process (about 35 us of the writer's CPU here for the first write of a
-  burst, half that for the next ones, docs/benchmarks.md), so a burst of steps also wakes a
+  burst, half that for the next ones: docs/nodes.md), so a burst of steps also wakes a
   recorder once rather than at every sample.  Observers get the same samples in the same
-  order per topic, later by at most the burst.
+  order per topic, later by at most the burst.  ``connect(..., deferred_writes=False)``
+  (``container --intra-process-immediate-writes``) writes each at once instead, for the
+  benchmark's comparison (docs/benchmarks.md, chain).
 
 The bus runs what was posted after the callback that posted it has returned, in the order
 posted (:func:`redelta_nodes.common.spin` drains it between executor callbacks): a callback
@@ -143,8 +145,8 @@ def connect(nodes, deferred_writes=True):
     intra-process publisher of another of ``nodes`` with the same topic and type, and destroy
     its DDS reader; if anything was wired and ``deferred_writes``, the DDS writes of the
     nodes' intra-process publishers wait for their bus to have run the posted callbacks from
-    then on (``IntraProcessBus.deferring``; False: each at once, as before the bus deferred
-    them, for comparison).  Returns [(topic, publishing node, subscribing node)].
+    then on (``IntraProcessBus.deferring``; False: each write at once).  Returns [(topic,
+    publishing node, subscribing node)].
     """
     publishers = {}
     for node in nodes:
