@@ -18,8 +18,8 @@ import numpy as np
 
 from .hostile_inputs import is_hostile
 # the chain's processes; re-exported: callers import them from here
-from .processes import (DEFAULT_LAYOUT, IMMEDIATE_WRITE_LAYOUTS,  # noqa: F401
-                        INTRA_PROCESS_LAYOUTS, LAYOUTS,
+from .processes import (DEFAULT_LAYOUT, INTRA_PROCESS_LAYOUTS,  # noqa: F401
+                        INTRA_PROCESS_MODES, LAYOUTS,
                         NODES, NS, NodeProcess, NodeSpec, chain_specs, container_command,
                         fifo_permitted, find_config_dir, find_executable,
                         isolate_ros_environment, scheduled, wait_for_a_recorder)
@@ -306,9 +306,7 @@ class ChainRun:
     def start(self):
         for label, members in self.process_groups():
             command = members[0].command() if len(members) == 1 else \
-                container_command(members, 'immediate_writes'
-                                  if self.layout in IMMEDIATE_WRITE_LAYOUTS
-                                  else self.layout in INTRA_PROCESS_LAYOUTS)
+                container_command(members, INTRA_PROCESS_MODES.get(self.layout))
             command = scheduled(command, self.priority, self.cpus.get(label))
             self.processes.append(NodeProcess(command, self.log_dir / f'{label}.log',
                                               label, env=self.env).start())
@@ -459,7 +457,7 @@ class ChainRun:
         return self.wall['last_step'] - self.wall['first_step']
 
 
-__all__ = ['DEFAULT_LAYOUT', 'IMMEDIATE_WRITE_LAYOUTS', 'INTRA_PROCESS_LAYOUTS', 'LAYOUTS',
+__all__ = ['DEFAULT_LAYOUT', 'INTRA_PROCESS_LAYOUTS', 'INTRA_PROCESS_MODES', 'LAYOUTS',
            'ChainRun', 'NodeProcess', 'NodeSpec', 'chain_specs', 'container_command',
            'fifo_permitted', 'find_config_dir', 'find_executable', 'isolate_ros_environment',
            'scheduled', 'wait_for_a_recorder']

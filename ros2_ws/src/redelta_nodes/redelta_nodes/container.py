@@ -45,9 +45,10 @@ NODE_CLASSES = {
 
 INTRA_PROCESS_FLAG = '--intra-process'
 IMMEDIATE_WRITES_FLAG = '--intra-process-immediate-writes'
-# what parse_arguments returns as ``intra_process`` for each flag
+# what parse_arguments returns as ``intra_process`` for each flag, and the flag of each mode
 INTRA_PROCESS_MODES = {INTRA_PROCESS_FLAG: 'deferred_writes',
                        IMMEDIATE_WRITES_FLAG: 'immediate_writes'}
+MODE_FLAGS = {mode: flag for flag, mode in INTRA_PROCESS_MODES.items()}
 
 
 class UsageError(ValueError):
