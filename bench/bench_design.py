@@ -7,11 +7,15 @@ LocalClusters alive at once, interleaved rounds, medians, the ratio; the machine
 before and after them, the CPU time the workers got per second of wall time, and the ratio two
 idle workers could reach on the same batches), the Dask overhead per task at the batch size the
 search uses (wall time less the time inside the evaluations, on the 1-worker cluster, per task;
-and an empty task's round trip), and the wall time of the pinned small run (population 8, 2
-generations, 2 workers). Also the size of the stiffness's internal-torque term next to J^T
-diag(k) J for the shipped robots with the catalogue's motors over the task's region (spectral
-norms, largest ratio): holding the platform against gravity, with the largest internal preload
-the motors allow (a null-space torque whose largest entry is at its limit) and the bound with
+and an empty task's round trip), the wall time of the pinned small run (population 8, 2
+generations, 2 workers), and the example search of docs/design.md (population 40, 20
+generations, seed 1, 2 workers): its wall time, its counts and, per Table-1 robot, the Pareto
+design that dominates it and the smallest of its improvements (the figure the long test
+tests/integration/test_design_search.py asserts; docs/testing.md).  Also the size of the
+stiffness's internal-torque term next to J^T diag(k) J for the shipped robots with the
+catalogue's motors over the task's region (spectral norms, largest ratio): holding the platform
+against gravity, with the largest internal preload the motors allow (a null-space torque whose
+largest entry is at its limit) and the bound with
 every motor at its nominal torque, sum_i tau_max,i |H_i|.
 """
 
@@ -27,6 +31,7 @@ TASK = ROOT / 'config' / 'design' / 'study_plane.yaml'
 RANDOM_DESIGNS = 37
 ROUNDS = 3
 EMPTY_TASKS = 40
+EXAMPLE_POPULATION, EXAMPLE_GENERATIONS = 40, 20
 
 
 def _empty(task, batch):
@@ -162,6 +167,25 @@ def _small_run(output_dir):
             'pareto_designs': len(document['designs'])}
 
 
+def _example_search(output_dir):
+    from redelta_studies.design.runner import run_design
+    started = time.perf_counter()
+    document, _ = run_design(TASK, Path(output_dir) / 'design_example', EXAMPLE_POPULATION,
+                             EXAMPLE_GENERATIONS, 1, workers=2, plots=False, progress=False)
+    wall = time.perf_counter() - started
+    rows = {row['name']: row['best'] for row in document['comparison']}
+    return {'population': EXAMPLE_POPULATION, 'generations': EXAMPLE_GENERATIONS,
+            'wall_time_s': wall, 'evaluations': document['evaluations'],
+            'feasible': document['feasible'], 'pareto_designs': len(document['designs']),
+            'references_dominated': sum(1 for best in rows.values()
+                                        if best and best['relation'] == 'dominates'),
+            'dominated_by': {name: {'design': best['name'] if best else None,
+                                    'smallest_improvement': (
+                                        min(v for v in best['improvement'].values()
+                                            if v is not None) if best else None)}
+                             for name, best in rows.items()}}
+
+
 def run(output_dir):
     from redelta_studies.design.task import load_task
     task = load_task(TASK)
@@ -171,7 +195,24 @@ def run(output_dir):
     result['preload_term_over_elastic'] = _preload_term(task)
     result.update(_throughput(task, designs))
     result['small_run'] = _small_run(output_dir)
+    result['example_search'] = _example_search(output_dir)
+    result['ten_thousand_evaluations_min'] = _ten_thousand(result)
     return result
+
+
+def _ten_thousand(result, count=10_000, workers=32):
+    """Minutes for ``count`` evaluations: at the measured 1- and 2-worker rates, on two idle
+    workers (the bound from the batches), and on ``workers`` workers by docs/design.md's
+    T(W) = N (t + o / b) / W with b = 1, without the generations' tails.
+    """
+    per_1 = result['evaluations_per_s_1_worker']
+    t = result['evaluation_ms_mean_on_1_worker'] / 1e3
+    o = result['dask_overhead_ms_per_task'] / 1e3
+    return {'1_worker': count / per_1 / 60,
+            '2_workers': count / result['evaluations_per_s_2_workers'] / 60,
+            '2_idle_workers': count / (result['speedup_2_over_1_bound_from_batches'] * per_1)
+            / 60,
+            f'{workers}_workers_population_{8 * workers}': count * (t + o) / workers / 60}
 
 
 if __name__ == '__main__':

@@ -55,15 +55,25 @@ SHARED_RUNS = {'test_chain': 'nominal', 'test_layouts': 'nominal',
                'test_demo': 'demo', 'test_readme': 'demo'}
 
 
+def pytest_addoption(parser):
+    parser.addoption('--long', action='store_true',
+                     help='also run the tests marked long (minutes each: docs/testing.md)')
+
+
 def pytest_configure(config):
     config.addinivalue_line('markers', 'real_time: runs nodes in real time (wall-clock '
                             'control: python -m pytest -m real_time, docs/testing.md)')
+    config.addinivalue_line('markers', 'long: minutes of work whose figure `make bench` also '
+                            'reports; run with --long (docs/testing.md)')
 
 
-def pytest_collection_modifyitems(items):
+def pytest_collection_modifyitems(config, items):
+    skip_long = pytest.mark.skip(reason='long: run with --long (docs/testing.md)')
     for item in items:
         module = item.module.__name__.rsplit('.', 1)[-1] if item.module else item.nodeid
         item.add_marker(pytest.mark.xdist_group(SHARED_RUNS.get(module, module)))
+        if 'long' in item.keywords and not config.getoption('--long'):
+            item.add_marker(skip_long)
 
 
 @pytest.fixture(scope='session')
