@@ -482,8 +482,8 @@ def test_real_time_supervision_drops_states_of_no_pose(ros_node, tmp_path):
 def test_real_time_references_come_in_batches_on_the_rate_grid(ros_node, tmp_path):
     """Real time, publish_period_steps 4 at 200 Hz: the references are stamped on one grid
     of 5 ms, each stamp once and in order, none further ahead of the wall clock than
-    lookahead periods when it is written; they are written in batches of about four, one
-    tick apart.  The times are the writer's (the middleware's source timestamp of each
+    lookahead periods when it is written; they are written in batches of four, one tick
+    apart.  The times are the writer's (the middleware's source timestamp of each
     sample), not this process's: how fast this process takes them, a loaded machine's
     business, cannot split a batch."""
     import time
@@ -518,8 +518,12 @@ def test_real_time_references_come_in_batches_on_the_rate_grid(ros_node, tmp_pat
     leads = np.array([s - written for s, written in received])
     assert leads.max() <= 10 * 5_000_000                         # at most lookahead ahead
     # after the first tick's lookahead + 1, each tick (20 ms) writes the four stamps it
-    # brings within the lead at once: most gaps between writes are nil, the others a tick
-    # (one reference per 5 ms tick would leave no gap under 1 ms)
-    gaps = np.diff([written for _, written in received[11:]])
-    assert np.mean(gaps < 1_000_000) >= 0.5, gaps
-    assert np.median(gaps[gaps >= 1_000_000]) > 10_000_000, gaps
+    # brings within the lead in one callback: writes less than half a tick apart are one
+    # batch (a writer preempted inside its callback on a loaded machine keeps its batch;
+    # one reference per 5 ms period would make all of them one batch)
+    written = np.array([w for _, w in received[11:]])
+    ends = np.flatnonzero(np.diff(written) > 10_000_000) + 1
+    sizes = np.diff(np.r_[0, ends, written.size])[1:-1]       # whole batches only
+    assert sizes.size >= 10 and np.median(sizes) == 4, sizes
+    starts = written[np.r_[0, ends]]
+    assert 15_000_000 < np.median(np.diff(starts)) < 25_000_000, np.diff(starts)
