@@ -10,7 +10,7 @@ WS_SOURCES := $(shell find $(WS)/src -type f -not -path '*/__pycache__/*' -not -
 OUTPUT ?= output
 # Every shell that runs our code: the venv, then the colcon overlay.
 ENV := source $(VENV)/bin/activate && source $(WS)/install/setup.bash &&
-PYTEST_ARGS ?=
+PYTEST_ARGS ?= --durations=15
 
 .PHONY: setup test test-core test-node test-integration demo bench docs lint clean
 
