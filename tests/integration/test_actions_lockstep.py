@@ -1,7 +1,8 @@
 """The actions against the lockstep chain (four node processes over DDS, the plant stepping
 as fast as the chain answers, no task: the trajectory holds until a goal), through the
 commander: a MoveTo reached within its tolerance by the plant's ground truth, a cancel
-mid-motion that leaves the platform at rest on the straight path and holds it, a RunTask of
+mid-motion that leaves the platform at rest on the straight path and holds it (its
+feedback's measured platform tracking the reference), a RunTask of
 inline waypoints with feedback per waypoint and cycle, and a rejection with the reason."""
 
 import time
@@ -50,6 +51,17 @@ def test_move_cancel_task_and_rejection_in_lockstep(chain):
                          or None, 30.0, 'a quarter of the way')
         assert delta.cancel()
         assert delta.result() == TaskResult.CANCELLED, delta.result()
+        # the feedback's measured platform (from the plant's joint_states) tracks its
+        # reference within a millimetre, and is not the reference
+        errors = []
+        for f in feedback:
+            measured = np.array([f.measured_position.x, f.measured_position.y,
+                                 f.measured_position.z])
+            reference = np.array([f.position.x, f.position.y, f.position.z])
+            assert f.tracking_error == pytest.approx(np.linalg.norm(measured - reference),
+                                                     abs=1e-15)
+            errors.append(f.tracking_error)
+        assert 0.0 < max(errors) < 1e-3, errors
         first = delta.platform_pose()
         deadline = time.monotonic() + 0.5
         while time.monotonic() < deadline:

@@ -197,6 +197,10 @@ def test_move_to_reached_with_monotone_feedback(ros_node, traj):
     assert all(b <= a + 1e-12 for a, b in zip(left, left[1:])), left
     times = [f.time_left for f in feedback]
     assert all(b <= a + 1e-12 for a, b in zip(times, times[1:])), times
+    # no joint_states in this chain: the measured position is the reference's
+    for f in feedback:
+        assert (f.measured_position.x, f.measured_position.y, f.measured_position.z) == \
+            (f.position.x, f.position.y, f.position.z) and f.tracking_error == 0.0
     # trajectory_state: moving with the goal in play, then idle at its end
     from redelta_interfaces.msg import TrajectoryState
     assert any(m.mode == TrajectoryState.MOVING and m.active_goal == 'move_to'

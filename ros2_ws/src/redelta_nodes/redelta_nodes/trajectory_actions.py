@@ -16,7 +16,8 @@ then holds there; a fault hold (real time) aborts the goal with the hold's reaso
 A goal ends REACHED once the plan is at its end and the measured platform (forward kinematics
 of ``joint_states``; the reference when the node has no joint states, e.g. lockstep without a
 plant) is within the goal's tolerance of the target, ABORTED when it is not within
-``goal_settle_timeout`` s after that.  Feedback goes out at ``feedback_rate``.
+``goal_settle_timeout`` s after that.  Feedback goes out at ``feedback_rate``: the reference
+now (whose distance to the target never grows) and the measured platform beside it.
 
 A mixin of :class:`redelta_nodes.trajectory_node.TrajectoryNode`, whose plan, clock and hold
 state it uses.
@@ -361,10 +362,14 @@ class GoalActions:
 
     def _publish_feedback(self, goal, reference, left, now):
         position = Point(x=float(reference[0]), y=float(reference[1]), z=float(reference[2]))
+        platform = self._platform_now()
+        measured = {'measured_position': Point(x=float(platform[0]), y=float(platform[1]),
+                                               z=float(platform[2])),
+                    'tracking_error': float(np.linalg.norm(platform - reference))}
         if goal.kind == 'move_to':
             feedback = self.MoveTo.Feedback(
                 position=position, time_left=left,
-                distance_left=float(np.linalg.norm(goal.target - reference)))
+                distance_left=float(np.linalg.norm(goal.target - reference)), **measured)
         else:
             where = self.plan.task_position(now)
             if where is None:
@@ -382,5 +387,5 @@ class GoalActions:
                 cycle=max(0, int(cycle)), waypoint=max(0, min(int(waypoint),
                                                               goal.waypoints - 1)),
                 cycles=goal.cycles, waypoint_count=goal.waypoints, dwelling=seg_dwell,
-                position=position, time_left=left)
+                position=position, time_left=left, **measured)
         goal.handle.publish_feedback(feedback)
