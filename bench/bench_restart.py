@@ -7,8 +7,9 @@ resumed through its ``resume`` service where it held, with commands for FLOW_FRA
 periods of FLOW_S, within RECOVERY_DEADLINE_S of the restart), how many had the plant's safe
 stop on its first tick after the newest command aged past ``command_timeout`` (killed with
 the plant: the trajectory's hold on its first tick after the newest joint_states aged past
-``state_timeout``, which stands for it), the time from the restart to the first command
-stamped after it (p50, max) and the age of the newest input when the stop engaged.  The same
+``state_timeout``, which stands for it; read from the stop's time and ticks the node reports
+in its statuses), the time from the restart to the first command stamped after it (p50, max)
+and the age of the newest input when the stop engaged.  The same
 cycles of the default layout under Fast DDS's own defaults instead of the nodes' profile
 (redelta_nodes/fastdds_profile.xml) are the baseline (``baseline_fastdds_defaults``); then
 the middleware alone (``probe``): a bare 1 kHz writer and a reader killed and restarted
@@ -27,7 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
-from redelta_bringup.chain import DEFAULT_LAYOUT, NODES, ChainRun, chain_specs, find_config_dir
+from redelta_bringup.chain import (DEFAULT_LAYOUT, NODES, STOP_TIME_KEYS, ChainRun,
+                                   chain_specs, find_config_dir)
 from redelta_core import load_robot
 
 CYCLES = int(os.environ.get('REDELTA_RESTART_CYCLES', '50'))
@@ -105,13 +107,6 @@ class Restarts:
         entry = run.diagnostics.get(f'{run.namespace}/{node}')
         return entry if entry is not None and entry['wall'] > since else None
 
-    def _event(self, run, node, text, since):
-        for name, entry in run.diagnostic_history:
-            if name == f'{run.namespace}/{node}' and entry['wall'] > since and \
-                    entry['message'].startswith(text):
-                return entry
-        return None
-
     def _playing(self, run, monitor, since, now):
         """Whether the trajectory reports (after ``since``) that it plays its task; resumes
         a hold for a fault through the service, at most once every RESUME_PERIOD_S.
@@ -181,25 +176,23 @@ class Restarts:
         self._enter('stopping', now)
 
     def _stopping(self, run, monitor, now):
-        """Wait for the safe stop (or the trajectory's hold) the kill must cause, then
-        restart the process.
+        """Wait for the safe stop (or the trajectory's hold) the kill must cause, as the
+        node reports it in any status after it (ChainRun.stop_after), then restart the
+        process.
         """
         cycle = self.cycle
-        if cycle['plant_survives']:
-            event = self._event(run, 'plant', 'safe stop: newest command', cycle['kill'])
-            keys = ('last_safe_stop_ticks', 'last_safe_stop_age_ms')
-        else:
-            event = self._event(run, 'trajectory', 'holding at the measured pose: no '
-                                'joint_states', cycle['kill'])
-            keys = ('last_stale_hold_ticks', 'last_stale_hold_age_ms')
-        if event is None and now - cycle['kill'] < STOP_DEADLINE_S:
+        node = 'plant' if cycle['plant_survives'] else 'trajectory'
+        stop = run.stop_after(node, cycle['kill'])
+        if stop is None and now - cycle['kill'] < STOP_DEADLINE_S:
             return
-        cycle['stop'] = event is not None
-        if event is not None:
-            ticks, age = (event['values'].get(key) for key in keys)
+        cycle['stop'] = stop is not None
+        if stop is not None:
+            prefix = 'last_safe_stop' if node == 'plant' else 'last_stale_hold'
+            ticks, age = stop.get(f'{prefix}_ticks'), stop.get(f'{prefix}_age_ms')
             cycle['stop_ticks'] = int(ticks) if ticks is not None else None
             cycle['stop_age_ms'] = float(age) if age is not None else None
-            cycle['stop_after_kill_ms'] = (event['wall'] - cycle['kill']) * 1e3
+            cycle['stop_after_kill_ms'] = (float(stop[STOP_TIME_KEYS[node]])
+                                           - cycle['kill']) * 1e3
         self._restart(run, now)
 
     def _restart(self, run, now):

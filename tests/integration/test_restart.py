@@ -126,6 +126,12 @@ def event(node, text, mark):
     return lambda run, now, times: bool(events(run, node, text, times[mark]))
 
 
+def plant_stopped(mark):
+    """A condition: the plant's safe stop engaged after the scenario step ``mark``, as its
+    statuses report it (ChainRun.stop_after: one status lost on the way hides nothing)."""
+    return lambda run, now, times: run.stop_after('plant', times[mark]) is not None
+
+
 def ticks_after(mark, seconds):
     """A condition: the monitor has ``seconds`` worth of the plant's ticks published after
     the scenario step ``mark`` (a pose each; a tick integrates at least one step, so they
@@ -240,7 +246,7 @@ def restarts(tmp_path_factory):
         ('plant_away', after(PLANT_AWAY_S, 'plant_missed'), restart('plant')),
         ('plant_back', commanding_again(COMMANDING_S), None),
         ('moving_3', moving, kill_trajectory),
-        ('stopped', event('plant', 'safe stop: newest command', 'moving_3'), None),
+        ('stopped', plant_stopped('moving_3'), None),
         ('trajectory_away', after(TRAJECTORY_AWAY_S, 'stopped'), restart('trajectory')),
         ('regated', reference_writer_matched(), gate),
         ('trajectory_back', commanding_again(COMMANDING_S), None),
@@ -285,9 +291,8 @@ def test_distributor_killed_and_restarted(restarts, tmp_path):
     run, phases = restarts
     killed, restarted, end = phases['distributor']
     # the plant's safe stop: its first tick after the newest command aged past the timeout
-    stops = events(run, 'plant', 'safe stop: newest command', killed - run.offset)
-    assert stops, 'no safe stop after the distributor was killed'
-    values = stops[0]['values']
+    values = run.stop_after('plant', killed - run.offset)
+    assert values is not None, 'no safe stop after the distributor was killed'
     ticks, age = int(values['last_safe_stop_ticks']), float(values['last_safe_stop_age_ms'])
     assert ticks == 1, values
     # it brakes, then holds: drift over 2 s of the plant's ticks from 0.5 s of them after the

@@ -147,20 +147,25 @@ def test_bad_start_parameters_exit_cleanly(tmp_path, override, why):
 @pytest.mark.real_time
 @pytest.mark.parametrize('engine', ['model', 'mujoco'])
 def test_real_time_safe_stop(ros_node, io, tmp_path, engine):
-    """Real time, on either engine: without commands the safe stop holds the platform;
-    fresh commands end it."""
+    """Real time, on either engine: without commands the safe stop holds the platform, and
+    its status says when it engaged on the steady clock this process shares; fresh commands
+    end it."""
+    import time
     if engine == 'mujoco':
         pytest.importorskip('mujoco')
     states, poses, pub, diags = io
     states.clear()
     poses.clear()
     diags.statuses.clear()
+    started = time.monotonic()
     plant = start_node('plant', tmp_path, ['lockstep:=false', 'command_timeout:=0.02',
                                            f'engine:={engine}'], label=f'plant_rt_{engine}')
     procs = [plant]
     try:
         spin_until(ros_node, lambda: diags.find('plant', 'safe stop'), 20.0,
                    'safe stop diagnostic', procs)
+        engaged = float(values(diags.find('plant', 'safe stop')[0])['last_safe_stop_steady_s'])
+        assert started < engaged < time.monotonic(), (started, engaged)
         spin_until(ros_node, lambda: len(poses) > 300, 20.0, '300 poses', procs)
         last = poses[-1].pose.position
         # held still (gravity compensation + damping of the plant's own model)

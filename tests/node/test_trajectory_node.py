@@ -310,7 +310,7 @@ def test_real_time_hold_when_states_stop_engages_on_the_first_tick_after_the_tim
         ros_node, tmp_path):
     """Real time: joint_states stop while the task plays (a plant killed): the node holds on
     its first tick after the newest state aged past state_timeout, and says so on
-    /diagnostics (last_stale_hold_ticks 1, and the newest state's age then)."""
+    /diagnostics (last_stale_hold_ticks 1, the newest state's age then, and when)."""
     import time
     from sensor_msgs.msg import JointState
     timeout, tick = 0.1, 0.005
@@ -342,14 +342,18 @@ def test_real_time_hold_when_states_stop_engages_on_the_first_tick_after_the_tim
                    'trajectory subscriptions', [proc])
         pump(30.0, lambda: 'hold ended: a controller commands' in proc.output())
         # the states stop
+        stopped = time.monotonic()
         spin_until(ros_node, lambda: diags.find('rts_stale/trajectory', 'no joint_states'),
                    20.0, 'the hold on the stopped states', [proc])
+        found = time.monotonic()
     finally:
         assert proc.stop() == 0, proc.output()
     held = values(diags.find('rts_stale/trajectory', 'no joint_states')[0])
     assert held['holding'] == 'True' and int(held['last_stale_hold_ticks']) == 1, held
     # older than the timeout (how much older is up to the node's timer, and the machine)
     assert float(held['last_stale_hold_age_ms']) * 1e-3 > timeout, held
+    # when, on the steady clock this process shares: after the last state, before it said so
+    assert stopped < float(held['last_stale_hold_steady_s']) < found, (stopped, found, held)
     assert 'Traceback' not in proc.output()
 
 

@@ -33,6 +33,8 @@ RECORDED = ('pose', 'reference', 'command', 'state')
 SETTLE_QUIET = 0.5      # s recorded after the last step until no sample came for this long
 SETTLE_LATENCY = 0.1    # s: a status that came this long after the last step was sent after it
 SETTLE_MAX = 5.0        # ... but no longer than this
+# the status key holding when a node's stop last engaged (steady clock, s): ChainRun.stop_after
+STOP_TIME_KEYS = {'plant': 'last_safe_stop_steady_s', 'trajectory': 'last_stale_hold_steady_s'}
 
 
 class ChainRun:
@@ -298,6 +300,26 @@ class ChainRun:
         samples.clear()
 
     # ------------------------------------------------------------------ run
+    def stop_after(self, node, since):
+        """The status values of ``node`` ('plant': its safe stop, 'trajectory': its hold on
+        stale joint_states) describing the first such stop that engaged after steady time
+        ``since`` (s), or None.  Read from the stop's time the node reports in every status
+        after it (``last_safe_stop_steady_s``, ``last_stale_hold_steady_s``: the steady clock
+        this process shares), so that a status lost on the way (/diagnostics keeps the last 10
+        of a writer) hides no stop.
+        """
+        key = STOP_TIME_KEYS[node]
+        for name, entry in self.diagnostic_history:
+            if name != f'{self.namespace}/{node}' or key not in entry['values']:
+                continue
+            try:
+                at = float(entry['values'][key])
+            except ValueError:          # not a node's status: any peer may publish one
+                continue
+            if at > since:
+                return entry['values']
+        return None
+
     def process_groups(self):
         """[(label, [NodeSpec])]: the processes of ``layout``, a shared one labelled with its
         nodes' labels joined by '+'.

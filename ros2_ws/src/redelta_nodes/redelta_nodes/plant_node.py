@@ -469,6 +469,8 @@ class PlantNode(ControlNode):
                   'safe_stops_before_first_command': self.safe.count_before_command}
         if self.safe.last_ticks is not None:
             values['last_safe_stop_ticks'] = self.safe.last_ticks
+            # when it engaged, on the steady clock every process of the machine shares
+            values['last_safe_stop_steady_s'] = f'{self.safe.engaged_at:.6f}'
             if self.safe.last_age is not None:
                 values['last_safe_stop_age_ms'] = f'{self.safe.last_age * 1e3:.3f}'
         if self.first_wall is not None and steps > self.first_step:

@@ -41,7 +41,7 @@ class HoldSupervision:
         if not limit:
             return
         if stale:
-            self.last_stale_hold = (age / NS, self.stale_ticks)
+            self.last_stale_hold = (age / NS, self.stale_ticks, STEADY.now().nanoseconds)
             self._enter_hold(f'no joint_states for more than {self.params["state_timeout"]} s')
             return
         if stamp == self.checked_stamp:

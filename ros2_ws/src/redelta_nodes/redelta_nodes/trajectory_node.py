@@ -214,7 +214,7 @@ class TrajectoryNode(GoalActions, HoldSupervision, ControlNode):
         self.next_stamp = None       # real time: the first stamp of the grid not published
         self.holds = 0
         self.stale_ticks = 0         # real time: supervision ticks with a stale state in a row
-        self.last_stale_hold = None  # (age s of the newest state, stale_ticks) at the last one
+        self.last_stale_hold = None  # (age s of the newest state, stale_ticks, steady ns) then
         self.state_sub = None
         self.command_sub = None      # real time: until a controller commands
         self.waiting_for_readers = False
@@ -514,9 +514,10 @@ class TrajectoryNode(GoalActions, HoldSupervision, ControlNode):
         if self.hold is not None:
             values['hold_reason'] = self.hold['reason']
         if self.last_stale_hold is not None:
-            age, ticks = self.last_stale_hold
+            age, ticks, at = self.last_stale_hold
             values['last_stale_hold_age_ms'] = f'{age * 1e3:.3f}'
             values['last_stale_hold_ticks'] = ticks
+            values['last_stale_hold_steady_s'] = f'{at / NS:.6f}'
         return self.input_values(values)
 
     def _check_finished(self):
