@@ -51,24 +51,24 @@ def test_move_cancel_task_and_rejection_in_lockstep(chain):
                          or None, 30.0, 'a quarter of the way')
         assert delta.cancel()
         assert delta.result() == TaskResult.CANCELLED, delta.result()
-        # the feedback's measured platform (from the plant's joint_states) tracks its
-        # reference within a millimetre, and is not the reference
+        # the feedback's measured platform (from the plant's joint_states): on the straight
+        # path, within the nominal tracking error of the plan at its own stamp (not nil: it
+        # is measured, not the reference)
+        d = (target - start) / np.linalg.norm(target - start)
         errors = []
         for f in feedback:
             measured = np.array([f.measured_position.x, f.measured_position.y,
                                  f.measured_position.z])
-            reference = np.array([f.position.x, f.position.y, f.position.z])
-            assert f.tracking_error == pytest.approx(np.linalg.norm(measured - reference),
-                                                     abs=1e-15)
+            off = measured - start
+            assert np.linalg.norm(off - (off @ d) * d) < 1e-3                  # on the path
             errors.append(f.tracking_error)
-        assert 0.0 < max(errors) < 1e-3, errors
+        assert 0.0 < max(errors) < 1e-4, errors
         first = delta.platform_pose()
         deadline = time.monotonic() + 0.5
         while time.monotonic() < deadline:
             delta.executor.spin_once(timeout_sec=0.05)
         rest = delta.platform_pose()
         np.testing.assert_allclose(rest, first, atol=2e-4)              # holds
-        d = (target - start) / np.linalg.norm(target - start)
         off = rest - start
         assert np.linalg.norm(off - (off @ d) * d) < 1e-3                # on the path
         assert 0.2 * total < off @ d < 0.9 * total                       # part of the way

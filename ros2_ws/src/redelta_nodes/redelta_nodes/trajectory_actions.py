@@ -334,6 +334,19 @@ class GoalActions:
             return np.asarray(self._hold_position(), dtype=float).copy()
         return self.plan.sample(self._plan_time_now())[0]
 
+    def _tracking(self):
+        """(the measured platform (3,) m, its distance m from the plan's reference at the
+        measured state's stamp), from the newest joint_states; (the reference now, 0.0)
+        without them.
+        """
+        if self.latest_state is not None and self.origin_ns is not None:
+            stamp, q = self.latest_state[0], self.latest_state[1]
+            p = self.estimator.forward_kinematics(q)
+            if np.all(np.isfinite(p)):
+                reference = self.plan.sample((stamp - self.origin_ns) / NS)[0]
+                return np.asarray(p, dtype=float), float(np.linalg.norm(p - reference))
+        return self.plan.sample(self._plan_time_now())[0], 0.0
+
     def _on_goal_tick(self):
         """At feedback_rate: cancels, feedback, and the end of the goal in play."""
         goal = self.active
@@ -362,10 +375,10 @@ class GoalActions:
 
     def _publish_feedback(self, goal, reference, left, now):
         position = Point(x=float(reference[0]), y=float(reference[1]), z=float(reference[2]))
-        platform = self._platform_now()
+        platform, error = self._tracking()
         measured = {'measured_position': Point(x=float(platform[0]), y=float(platform[1]),
                                                z=float(platform[2])),
-                    'tracking_error': float(np.linalg.norm(platform - reference))}
+                    'tracking_error': error}
         if goal.kind == 'move_to':
             feedback = self.MoveTo.Feedback(
                 position=position, time_left=left,
