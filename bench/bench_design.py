@@ -15,8 +15,8 @@ tests/integration/test_design_search.py asserts; docs/testing.md).  Also the siz
 stiffness's internal-torque term next to J^T diag(k) J for the shipped robots with the
 catalogue's motors over the task's region (spectral norms, largest ratio): holding the platform
 against gravity, with the largest internal preload the motors allow (a null-space torque whose
-largest entry is at its limit) and the bound with
-every motor at its nominal torque, sum_i tau_max,i |H_i|.
+largest entry is at its limit) and the bound with every motor at its nominal torque,
+sum_i tau_max,i |H_i|.
 """
 
 import math

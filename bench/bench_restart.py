@@ -28,8 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
-from redelta_bringup.chain import (DEFAULT_LAYOUT, NODES, STOP_TIME_KEYS, ChainRun,
-                                   chain_specs, find_config_dir)
+from redelta_bringup.chain import (DEFAULT_LAYOUT, NODES, STOP_KEYS, ChainRun, chain_specs,
+                                   find_config_dir)
 from redelta_core import load_robot
 
 CYCLES = int(os.environ.get('REDELTA_RESTART_CYCLES', '50'))
@@ -187,11 +187,11 @@ class Restarts:
             return
         cycle['stop'] = stop is not None
         if stop is not None:
-            prefix = 'last_safe_stop' if node == 'plant' else 'last_stale_hold'
+            prefix = STOP_KEYS[node]
             ticks, age = stop.get(f'{prefix}_ticks'), stop.get(f'{prefix}_age_ms')
             cycle['stop_ticks'] = int(ticks) if ticks is not None else None
             cycle['stop_age_ms'] = float(age) if age is not None else None
-            cycle['stop_after_kill_ms'] = (float(stop[STOP_TIME_KEYS[node]])
+            cycle['stop_after_kill_ms'] = (float(stop[f'{prefix}_steady_s'])
                                            - cycle['kill']) * 1e3
         self._restart(run, now)
 

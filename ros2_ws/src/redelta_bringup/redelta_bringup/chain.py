@@ -33,8 +33,9 @@ RECORDED = ('pose', 'reference', 'command', 'state')
 SETTLE_QUIET = 0.5      # s recorded after the last step until no sample came for this long
 SETTLE_LATENCY = 0.1    # s: a status that came this long after the last step was sent after it
 SETTLE_MAX = 5.0        # ... but no longer than this
-# the status key holding when a node's stop last engaged (steady clock, s): ChainRun.stop_after
-STOP_TIME_KEYS = {'plant': 'last_safe_stop_steady_s', 'trajectory': 'last_stale_hold_steady_s'}
+# the prefix of the status keys of a node's last stop (``_steady_s``: when it engaged on the
+# steady clock; ``_ticks``, ``_age_ms``): ChainRun.stop_after
+STOP_KEYS = {'plant': 'last_safe_stop', 'trajectory': 'last_stale_hold'}
 
 
 class ChainRun:
@@ -308,7 +309,7 @@ class ChainRun:
         this process shares), so that a status lost on the way (/diagnostics keeps the last 10
         of a writer) hides no stop.
         """
-        key = STOP_TIME_KEYS[node]
+        key = f'{STOP_KEYS[node]}_steady_s'
         for name, entry in self.diagnostic_history:
             if name != f'{self.namespace}/{node}' or key not in entry['values']:
                 continue

@@ -6,9 +6,11 @@
 One goal at a time.  Every goal that passes the rate limit is accepted by the action protocol;
 one the node cannot take (a malformed field, an unreachable target, a node not ready) then
 finishes at once with outcome REJECTED and the reason naming the field, so a client always
-learns why.  A taken goal replaces the rest of the plan through the same code path as a goal
-on the ``goal`` topic (:meth:`TrajectoryNode._apply`): a motion in progress is retargeted
-without a jump, a hold is left.  A newer goal (either action or the topic) aborts the running
+learns why.  A goal is put in play as it is accepted, in the callback that sends the goal
+response, so whatever a client sends after that response finds it in play.  A taken goal
+replaces the rest of the plan through the same code path as a goal on the ``goal`` topic
+(:meth:`TrajectoryNode._apply`): a motion in progress is retargeted without a jump, a hold is
+left.  A newer goal (either action or the topic) aborts the running
 one with that reason; a cancel brings the platform to rest on its path
 (:meth:`redelta_core.motion.trajectory.MotionPlan.stop`, within the jerk limits) and the plan
 then holds there; a fault hold (real time) aborts the goal with the hold's reason.
@@ -157,11 +159,15 @@ class GoalActions:
         self.MoveTo, self.RunTask = MoveTo, RunTask
         self.active = None           # ActiveGoal or None
         self.goal_state_sub = None   # lockstep: joint_states while a goal runs
+        self.taken = {}              # goal id -> the ActiveGoal it became, or why it was not
         self.action_servers = [
             ActionServer(self, action, name, execute, goal_callback=self._on_goal_request,
+                         handle_accepted_callback=lambda handle, take=take:
+                         self._on_goal_accepted(handle, take),
                          cancel_callback=self._on_cancel_request)
-            for action, name, execute in ((MoveTo, 'move_to', self._execute_move_to),
-                                          (RunTask, 'run_task', self._execute_run_task))]
+            for action, name, take, execute in (
+                (MoveTo, 'move_to', self._take_move_to, self._execute_move_to),
+                (RunTask, 'run_task', self._take_run_task, self._execute_run_task))]
         self.create_timer(1.0 / self.params['feedback_rate'], self._on_goal_tick, clock=STEADY)
 
     # ------------------------------------------------------------------ requests
@@ -200,12 +206,23 @@ class GoalActions:
                 result.position_error = float(np.linalg.norm(position - target))
         return result
 
-    def _rejected(self, handle, action, reason):
-        self.goals_rejected += 1
-        self.last_rejection = reason
-        self.get_logger().warning(f'goal rejected: {reason}')
-        handle.abort()
-        return self._result(action, action.Result.REJECTED, reason, self._platform_now())
+    def _on_goal_accepted(self, handle, take):
+        """Put an accepted goal in play (``take(handle)``) before any other callback runs.
+        rclpy calls this right after the goal response went out, in the same callback, so
+        whatever the client sends after that response (a goal on the goal topic, another
+        goal, a cancel) comes later and finds this goal in play.
+        """
+        try:
+            taken = take(handle)
+        except Exception as exc:     # an input must never end the node: a reason instead
+            self.get_logger().error(f'goal: {type(exc).__name__}: {exc}')
+            taken = f'{type(exc).__name__}: {exc}'
+        if isinstance(taken, str):
+            self.goals_rejected += 1
+            self.last_rejection = taken
+            self.get_logger().warning(f'goal rejected: {taken}')
+        self.taken[bytes(handle.goal_id.uuid)] = taken
+        handle.execute()
 
     def _not_ready(self):
         """Why the node takes no goal now, or None."""
@@ -213,32 +230,27 @@ class GoalActions:
             return 'not ready: waiting for joint_states (the start pose)'
         return None
 
-    async def _execute_move_to(self, handle):
-        action = self.MoveTo
+    def _take_move_to(self, handle):
+        """The MoveTo goal of ``handle`` in play (an ActiveGoal), or why not (str)."""
         try:
             target, vs, acc, tolerance = read_move_to(handle.request)
             why = self._not_ready()
             if why is not None:
-                return self._rejected(handle, action, why)
+                return why
             limits = self.goal_limits.scaled(vs, acc)
             self._apply(lambda plan, t: plan.retarget(t, target, limits),
                         lambda plan: plan.retarget(0.0, target, limits), 'a MoveTo goal')
         except (MessageError, TrajectoryError) as exc:
-            return self._rejected(handle, action, str(exc))
-        except Exception as exc:     # an input must never end the node: a reason instead
-            self.get_logger().error(f'MoveTo goal: {type(exc).__name__}: {exc}')
-            return self._rejected(handle, action, f'{type(exc).__name__}: {exc}')
-        goal = self._start_goal('move_to', handle, target, tolerance)
-        outcome, reason = await goal.done
-        return self._finish_result(handle, action, goal, outcome, reason)
+            return str(exc)
+        return self._start_goal('move_to', handle, target, tolerance)
 
-    async def _execute_run_task(self, handle):
-        action = self.RunTask
+    def _take_run_task(self, handle):
+        """The RunTask goal of ``handle`` in play (an ActiveGoal), or why not (str)."""
         try:
             task, vs, acc, tolerance = read_run_task(handle.request)
             why = self._not_ready()
             if why is not None:
-                return self._rejected(handle, action, why)
+                return why
             try:
                 task = prepare_task(self.robot, task)
             except TrajectoryError as exc:
@@ -248,16 +260,30 @@ class GoalActions:
                                 lambda plan: plan.retarget_task(0.0, task, limits),
                                 f'a RunTask goal ({task.name})')
         except (MessageError, TrajectoryError) as exc:
-            return self._rejected(handle, action, str(exc))
-        except Exception as exc:     # an input must never end the node: a reason instead
-            self.get_logger().error(f'RunTask goal: {type(exc).__name__}: {exc}')
-            return self._rejected(handle, action, f'{type(exc).__name__}: {exc}')
-        goal = self._start_goal('run_task', handle, np.asarray(task.waypoints[-1], float),
+            return str(exc)
+        return self._start_goal('run_task', handle, np.asarray(task.waypoints[-1], float),
                                 tolerance, waypoints=len(task.waypoints), cycles=task.cycles,
                                 begin=begin)
+
+    async def _execute_move_to(self, handle):
+        return await self._execute(handle, self.MoveTo)
+
+    async def _execute_run_task(self, handle):
+        return await self._execute(handle, self.RunTask)
+
+    async def _execute(self, handle, action):
+        """The result of the goal :meth:`_on_goal_accepted` took: REJECTED with the reason at
+        once, or the outcome once the goal ends.
+        """
+        goal = self.taken.pop(bytes(handle.goal_id.uuid))
+        if isinstance(goal, str):
+            handle.abort()
+            return self._result(action, action.Result.REJECTED, goal, self._platform_now())
         outcome, reason = await goal.done
-        return self._finish_result(handle, action, goal, outcome, reason,
-                                   cycles_completed=goal.extra.get('cycles_completed', 0))
+        if action is self.RunTask:
+            return self._finish_result(handle, action, goal, outcome, reason,
+                                       cycles_completed=goal.extra.get('cycles_completed', 0))
+        return self._finish_result(handle, action, goal, outcome, reason)
 
     def _start_goal(self, kind, handle, target, tolerance, **task):
         """Make the accepted goal the one in play (the running one is preempted)."""
@@ -324,28 +350,34 @@ class GoalActions:
             return (self.last_clock_step * self.dt_ns - self.origin_ns) / NS
         return (self.get_clock().now().nanoseconds - self.origin_ns) / NS
 
+    def _measured(self):
+        """Forward kinematics (3,) m of the newest joint_states, or None (none came, or no
+        pose).
+        """
+        if self.latest_state is None:
+            return None
+        p = self.estimator.forward_kinematics(self.latest_state[1])
+        return np.asarray(p, dtype=float).copy() if np.all(np.isfinite(p)) else None
+
     def _platform_now(self):
         """The measured platform (3,) m when joint states came, else the reference now."""
-        if self.latest_state is not None:
-            p = self.estimator.forward_kinematics(self.latest_state[1])
-            if np.all(np.isfinite(p)):
-                return np.asarray(p, dtype=float).copy()
+        p = self._measured()
+        if p is not None:
+            return p
         if self.hold is not None and self._hold_position() is not None:
             return np.asarray(self._hold_position(), dtype=float).copy()
         return self.plan.sample(self._plan_time_now())[0]
 
-    def _tracking(self):
+    def _tracking(self, reference):
         """(the measured platform (3,) m, its distance m from the plan's reference at the
-        measured state's stamp), from the newest joint_states; (the reference now, 0.0)
-        without them.
+        measured state's stamp), from the newest joint_states; (``reference``, the one of
+        now, and 0.0) without them.
         """
-        if self.latest_state is not None and self.origin_ns is not None:
-            stamp, q = self.latest_state[0], self.latest_state[1]
-            p = self.estimator.forward_kinematics(q)
-            if np.all(np.isfinite(p)):
-                reference = self.plan.sample((stamp - self.origin_ns) / NS)[0]
-                return np.asarray(p, dtype=float), float(np.linalg.norm(p - reference))
-        return self.plan.sample(self._plan_time_now())[0], 0.0
+        p = self._measured()
+        if p is None or self.origin_ns is None:
+            return reference, 0.0
+        at = self.plan.sample((self.latest_state[0] - self.origin_ns) / NS)[0]
+        return p, float(np.linalg.norm(p - at))
 
     def _on_goal_tick(self):
         """At feedback_rate: cancels, feedback, and the end of the goal in play."""
@@ -375,7 +407,7 @@ class GoalActions:
 
     def _publish_feedback(self, goal, reference, left, now):
         position = Point(x=float(reference[0]), y=float(reference[1]), z=float(reference[2]))
-        platform, error = self._tracking()
+        platform, error = self._tracking(reference)
         measured = {'measured_position': Point(x=float(platform[0]), y=float(platform[1]),
                                                z=float(platform[2])),
                     'tracking_error': error}
