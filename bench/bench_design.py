@@ -2,12 +2,13 @@
 the study-like task (config/design/study_plane.yaml) split by objective (the checks of reach and
 conditioning, the capability over the region, the stiffness, the time-optimal cycle, the
 fixed-limit energy; medians over the eleven shipped robots and random feasible designs, in one
-process), evaluations per second with 1 and 2 Dask workers measured side by side (two
-LocalClusters alive at once, interleaved rounds, medians, the ratio; the machine's load average
-before and after them, the CPU time the workers got per second of wall time, and the ratio two
-idle workers could reach on the same batches), the Dask overhead per task at the batch size the
-search uses (wall time less the time inside the evaluations, on the 1-worker cluster, per task;
-and an empty task's round trip), the wall time of the pinned small run (population 8, 2
+process), evaluations per second with 1 and 2 Dask workers measured side by side (interleaved
+rounds, each measurement on a LocalCluster started and warmed for it; medians, their ratio and
+the median of each round's ratio; the machine's load average before and after them, the CPU
+time the workers got per second of wall time, the evaluations per CPU second, and the ratio two
+idle workers could reach on the same batches), the Dask overhead per task at the batch lengths
+the search uses (wall time less the time inside the evaluations, on the 1-worker cluster, per
+task; and an empty task's round trip), the wall time of the pinned small run (population 8, 2
 generations, 2 workers), and the example search of docs/design.md (population 40, 20
 generations, seed 1, 2 workers): its wall time, its counts and, per Table-1 robot, the Pareto
 design that dominates it and the smallest of its improvements (the figure the long test
@@ -19,7 +20,6 @@ largest entry is at its limit) and the bound with every motor at its nominal tor
 sum_i tau_max,i |H_i|.
 """
 
-import math
 import os
 import time
 from pathlib import Path
@@ -29,7 +29,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 TASK = ROOT / 'config' / 'design' / 'study_plane.yaml'
 RANDOM_DESIGNS = 37
-ROUNDS = 3
+ROUNDS = 5
 EMPTY_TASKS = 40
 EXAMPLE_POPULATION, EXAMPLE_GENERATIONS = 40, 20
 
@@ -67,63 +67,73 @@ def _per_objective(task, designs):
             for stage in ('checks', 'capability', 'stiffness', 'cycle', 'energy', 'total')}
 
 
-def _two_worker_bound(costs, size):
+def _two_worker_bound(costs, sizes):
     """The most two workers can gain on these evaluations (s each, in order) cut into
-    batches of ``size``: their sum over the makespan of the batches handed out in order, each
-    to the worker free first (no overhead, no other load).
+    batches of the lengths ``sizes``: their sum over the makespan of the batches handed out in
+    order, each to the worker free first (no overhead, no other load).
     """
+    from redelta_studies.design.execution import batches
     free = [0.0, 0.0]
-    for start in range(0, len(costs), size):
-        free[free.index(min(free))] += sum(costs[start:start + size])
+    for batch in batches(costs, sizes):
+        free[free.index(min(free))] += sum(batch)
     return sum(costs) / max(free)
 
 
-def _throughput(task, designs):
-    from redelta_studies.design.execution import DaskExecutor, auto_batch_size
+def _measure(task, designs, workers, warm):
+    """One measurement on a LocalCluster of ``workers`` started for it, as a search runs one
+    (an idle second cluster beside it takes CPU from the measured workers), warmed on the
+    first ``warm`` designs (kernels loaded on every worker): (evaluations per s, the workers'
+    CPU time per s of wall time, the results, the batch lengths, the empty-task round trip ms
+    per task).
+    """
+    from redelta_studies.design.execution import DaskExecutor
+    with DaskExecutor(workers=workers) as executor:
+        executor.evaluate(task, designs[:warm])
+        cpu = executor.client.run(time.process_time)
+        started = time.perf_counter()
+        results = executor.evaluate(task, designs)
+        wall = time.perf_counter() - started
+        cpu_after = executor.client.run(time.process_time)
+        started = time.perf_counter()
+        executor.run(_empty, task, list(range(EMPTY_TASKS)))
+        empty = 1e3 * (time.perf_counter() - started) / len(executor.sizes(EMPTY_TASKS))
+        sizes = executor.sizes(len(designs))
+    cores = sum(cpu_after[w] - cpu[w] for w in cpu) / wall
+    return len(designs) / wall, cores, results, sizes, empty
+
+
+def _throughput(task, designs, warm):
     load_before = os.getloadavg()[0]
-    one, two = DaskExecutor(workers=1), DaskExecutor(workers=2)
-    try:
-        for executor in (one, two):                    # warm: kernels loaded on every worker
-            executor.evaluate(task, designs)
-        rates, cores = {1: [], 2: []}, {1: [], 2: []}
-        overhead, on_worker, bounds = [], [], []
-        for round_ in range(ROUNDS):
-            order = (one, two) if round_ % 2 == 0 else (two, one)
-            for executor in order:
-                cpu = executor.client.run(time.process_time)
-                started = time.perf_counter()
-                results = executor.evaluate(task, designs)
-                wall = time.perf_counter() - started
-                cpu_after = executor.client.run(time.process_time)
-                count = executor.workers
-                rates[count].append(len(designs) / wall)
-                cores[count].append(sum(cpu_after[w] - cpu[w] for w in cpu) / wall)
-                if count == 1:
-                    costs = [timing['total'] for _, timing in results]
-                    tasks = math.ceil(len(designs) / auto_batch_size(len(designs), 1))
-                    overhead.append(1e3 * (wall - sum(costs)) / tasks)
-                    on_worker.append(1e3 * float(np.mean(costs)))
-                    bounds.append(_two_worker_bound(costs, auto_batch_size(len(designs), 2)))
-        empty = []
-        for _ in range(ROUNDS):
-            started = time.perf_counter()
-            one.run(_empty, task, list(range(EMPTY_TASKS)))
-            empty.append(1e3 * (time.perf_counter() - started)
-                         / math.ceil(EMPTY_TASKS / auto_batch_size(EMPTY_TASKS, 1)))
-        batch = {1: auto_batch_size(len(designs), 1), 2: auto_batch_size(len(designs), 2)}
-    finally:
-        one.close()
-        two.close()
+    rates, cores = {1: [], 2: []}, {1: [], 2: []}
+    overhead, on_worker, bounds, empty, sizes = [], [], [], [], {}
+    for round_ in range(ROUNDS):
+        for workers in ((1, 2) if round_ % 2 == 0 else (2, 1)):
+            rate, used, results, sizes[workers], empty_ms = _measure(task, designs, workers,
+                                                                     warm)
+            rates[workers].append(rate)
+            cores[workers].append(used)
+            if workers == 1:
+                costs = [timing['total'] for _, timing in results]
+                overhead.append(1e3 * (len(designs) / rate - sum(costs)) / len(sizes[1]))
+                on_worker.append(1e3 * float(np.mean(costs)))
+                empty.append(empty_ms)
+        bounds.append(_two_worker_bound(costs, sizes[2]))
     per_1, per_2 = float(np.median(rates[1])), float(np.median(rates[2]))
+    paired = [two / one for one, two in zip(rates[1], rates[2])]
     return {'evaluations_per_s_1_worker': per_1, 'evaluations_per_s_2_workers': per_2,
             'speedup_2_over_1_workers': per_2 / per_1,
+            'speedup_2_over_1_paired': {'median': float(np.median(paired)),
+                                        'min': float(min(paired)), 'max': float(max(paired))},
             'speedup_2_over_1_bound_from_batches': float(np.median(bounds)),
             'cores_used_1_worker': float(np.median(cores[1])),
             'cores_used_2_workers': float(np.median(cores[2])),
+            'evaluations_per_cpu_s': {
+                f'{w}_worker{"s" if w > 1 else ""}': float(np.median(
+                    [r / c for r, c in zip(rates[w], cores[w])])) for w in (1, 2)},
             'evaluation_ms_mean_on_1_worker': float(np.median(on_worker)),
             'dask_overhead_ms_per_task': float(np.median(overhead)),
             'empty_task_round_trip_ms': float(np.median(empty)),
-            'batch_size_1_worker': batch[1], 'batch_size_2_workers': batch[2],
+            'batch_sizes_1_worker': sizes[1], 'batch_sizes_2_workers': sizes[2],
             'designs_per_round': len(designs), 'rounds': ROUNDS,
             'load_average_1min': {'before': load_before, 'after': os.getloadavg()[0]}}
 
@@ -193,7 +203,7 @@ def run(output_dir):
     result = {'region_points': int(task.points.shape[0]),
               'evaluation_ms': _per_objective(task, designs)}
     result['preload_term_over_elastic'] = _preload_term(task)
-    result.update(_throughput(task, designs))
+    result.update(_throughput(task, designs, len(task.references)))
     result['small_run'] = _small_run(output_dir)
     result['example_search'] = _example_search(output_dir)
     result['ten_thousand_evaluations_min'] = _ten_thousand(result)

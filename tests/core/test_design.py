@@ -289,3 +289,35 @@ def test_sweep_command(tmp_path, capsys):
     data = json.loads((tmp_path / 'sweep' / 'sweep_4n-3.json').read_text())
     assert len(data['rotation']) == 5 and data['rotation'][-1] == pytest.approx(math.pi / 4)
     assert (tmp_path / 'sweep' / 'sweep_4n-3.png').read_bytes()[:4] == b'\x89PNG'
+
+
+@pytest.mark.parametrize('count, workers', [(1, 1), (7, 2), (40, 2), (48, 2), (256, 32),
+                                            (5, 8), (1000, 3)])
+def test_guided_batches_cover_the_items_in_order_and_end_in_single_items(count, workers):
+    from redelta_studies.design.execution import GUIDED_SHARE, batches, guided_sizes
+    sizes = guided_sizes(count, workers)
+    items = list(range(count))
+    assert [i for batch in batches(items, sizes) for i in batch] == items
+    assert all(size >= 1 for size in sizes) and sizes == sorted(sizes, reverse=True)
+    # the last batch of every worker holds one item: no worker is left with a long tail
+    assert sizes[-min(workers, count):] == [1] * min(workers, count)
+    share = GUIDED_SHARE * workers
+    left = count
+    for size in sizes:                 # no batch takes more than its share of what is left
+        assert size <= max(1, math.ceil(left / share))
+        left -= size
+    if count > share:                  # few tasks: about share * (ln(count / share) + 1)
+        assert len(sizes) <= share * (math.log(count / share) + 1) + 1, sizes
+
+
+def test_fixed_batches_and_the_serial_executor_keep_the_order():
+    from redelta_studies.design.execution import SerialExecutor, batches, fixed_sizes
+    assert fixed_sizes(10, 4) == [4, 4, 2] and fixed_sizes(0, 3) == []
+    assert batches(list('abcdefghij'), [4, 4, 2]) == [list('abcd'), list('efgh'), list('ij')]
+    calls = []
+
+    def square(task, batch):
+        calls.append(len(batch))
+        return [task * item ** 2 for item in batch]
+    assert SerialExecutor(batch_size=3).run(square, 2, range(7)) == [2 * i * i for i in range(7)]
+    assert calls == [3, 3, 1]

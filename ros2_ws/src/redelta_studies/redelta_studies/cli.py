@@ -140,7 +140,8 @@ def _design_parser(sub):
                        help='worker processes of the embedded LocalCluster (default: one per '
                        'core)')
     design.add_argument('--batch-size', type=int, default=None,
-                        help='designs per Dask task (default: about eight tasks per worker)')
+                        help='designs per Dask task (default: shrinking batches, each 1 / (2 '
+                        'workers) of the designs left)')
     design.add_argument('--resume', action='store_true',
                         help='continue the run whose checkpoint is in --output')
     design.add_argument('--chosen', default=None,

@@ -4,9 +4,10 @@
 (:class:`DaskExecutor`: an embedded LocalCluster of single-threaded worker processes, or an
 existing scheduler, used as it is).
 
-Work goes out in batches (a list of items per Dask task, :func:`batches`) and comes back in
-the order it went out, whichever worker ran it and whenever it finished, so a search's
-results do not depend on the scheduling.  The task is sent to the workers once per run
+Work goes out in batches (a list of items per Dask task, :func:`batches`; by default of
+shrinking lengths, :func:`guided_sizes`) and comes back in the order it went out, whichever
+worker ran it and whenever it finished, so a search's results do not depend on the
+scheduling.  The task is sent to the workers once per run
 (scattered), not with every batch.
 """
 
@@ -15,18 +16,35 @@ import os
 
 from .evaluation import evaluate_batch
 
-
-def batches(items, size):
-    """``items`` cut into consecutive lists of at most ``size``."""
-    return [items[start:start + size] for start in range(0, len(items), size)]
+GUIDED_SHARE = 2        # a batch takes 1 / (GUIDED_SHARE * workers) of the items left
 
 
-def auto_batch_size(count, workers):
-    """Items per Dask task: about eight tasks per worker, so that the last batches of a
-    generation (a feasible design costs far more than one rejected early) keep every worker
-    busy while each task still carries several cheap evaluations.
+def batches(items, sizes):
+    """``items`` cut into consecutive lists of the lengths ``sizes`` (their sum: len(items))."""
+    out, start = [], 0
+    for size in sizes:
+        out.append(items[start:start + size])
+        start += size
+    return out
+
+
+def fixed_sizes(count, size):
+    """Batch lengths of ``size`` for ``count`` items (the last one shorter)."""
+    return [min(size, count - start) for start in range(0, count, size)]
+
+
+def guided_sizes(count, workers):
+    """Batch lengths for ``count`` items on ``workers`` workers, each batch
+    ceil(remaining / (GUIDED_SHARE * workers)) items (guided self-scheduling): large batches
+    first, where a task's overhead counts, then ever smaller ones down to single items, so
+    that the last tasks of a generation (a feasible design costs far more than one rejected
+    early) end at about the same time on every worker.
     """
-    return max(1, math.ceil(count / (8 * max(workers, 1))))
+    sizes, left = [], count
+    while left > 0:
+        sizes.append(max(1, math.ceil(left / (GUIDED_SHARE * max(workers, 1)))))
+        left -= sizes[-1]
+    return sizes
 
 
 class SerialExecutor:
@@ -40,9 +58,9 @@ class SerialExecutor:
 
     def run(self, function, task, items):
         """[function(task, batch) for each batch], flattened: one result per item, in order."""
-        size = self.batch_size or max(len(items), 1)
-        return [result for batch in batches(list(items), size)
-                for result in function(task, batch)]
+        items = list(items)
+        sizes = fixed_sizes(len(items), self.batch_size or max(len(items), 1))
+        return [result for batch in batches(items, sizes) for result in function(task, batch)]
 
     def evaluate(self, task, designs):
         """[(record, timings)] of ``designs`` (:func:`..evaluation.evaluate_batch`)."""
@@ -62,7 +80,7 @@ class DaskExecutor(SerialExecutor):
     """Batches as Dask tasks.  ``scheduler``: the address of a running scheduler
     (``tcp://host:8786``), whose workers must have redelta installed; otherwise an embedded
     LocalCluster of ``workers`` processes (default: one per core) with one thread each.
-    ``batch_size`` None: :func:`auto_batch_size` per call.
+    ``batch_size`` None: :func:`guided_sizes` per call.
     """
 
     def __init__(self, scheduler=None, workers=None, batch_size=None):
@@ -102,14 +120,19 @@ class DaskExecutor(SerialExecutor):
                                                               hash=False))
         return self._scattered[key][1]
 
+    def sizes(self, count):
+        """The batch lengths of a call with ``count`` items."""
+        if self.batch_size:
+            return fixed_sizes(count, self.batch_size)
+        return guided_sizes(count, self.workers)
+
     def run(self, function, task, items):
         items = list(items)
         if not items:
             return []
-        size = self.batch_size or auto_batch_size(len(items), self.workers)
         shared = self._shared(task)
         futures = [self.client.submit(function, shared, batch, pure=False)
-                   for batch in batches(items, size)]
+                   for batch in batches(items, self.sizes(len(items)))]
         return [result for batch in self.client.gather(futures) for result in batch]
 
     def close(self):
