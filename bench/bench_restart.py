@@ -13,10 +13,11 @@ and the age of the newest input when the stop engaged.  The same
 cycles of the default layout under Fast DDS's own defaults instead of the nodes' profile
 (redelta_nodes/fastdds_profile.xml) are the baseline (``baseline_fastdds_defaults``); then
 the middleware alone (``probe``): a bare 1 kHz writer and a reader killed and restarted
-PROBE_CYCLES times, under each.
+PROBE_CYCLES times, under each and under the profile with its user data in shared memory
+(``shared_memory``, the profile less its locators).
 
 ``REDELTA_RESTART_CYCLES`` sets CYCLES (default 50), ``REDELTA_RESTART_PROBE_CYCLES``
-PROBE_CYCLES (100).  ``checks`` says whether every cycle with the profile recovered with its
+PROBE_CYCLES (50).  ``checks`` says whether every cycle with the profile recovered with its
 stop within one step; a failed cycle is counted, never retried.
 """
 
@@ -33,9 +34,10 @@ from redelta_bringup.chain import (DEFAULT_LAYOUT, NODES, STOP_KEYS, ChainRun, c
 from redelta_core import load_robot
 
 CYCLES = int(os.environ.get('REDELTA_RESTART_CYCLES', '50'))
-PROBE_CYCLES = int(os.environ.get('REDELTA_RESTART_PROBE_CYCLES', '100'))
+PROBE_CYCLES = int(os.environ.get('REDELTA_RESTART_PROBE_CYCLES', '50'))
 PROBE_SEED = 1
 PROBE_MAX_PAUSE_S = 4.0         # a killed reader stays down up to this long
+PROBE_MAX_ALIVE_S = 4.0         # ... and a restarted one runs up to this long once it has data
 PROBE_MATCH_DEADLINE_S = 30.0   # for a restarted reader to match the writer
 PROBE_DATA_DEADLINE_S = 5.0     # for its first sample once matched (1 kHz: 5000 samples)
 LAYOUTS = (DEFAULT_LAYOUT, 'processes')
@@ -345,22 +347,25 @@ class ProbeReader:
         self.process.communicate()
 
 
-def probe(variants, cycles):
+def probe(variants, cycles, logs):
     """The middleware alone: a bare writer at 1 kHz (bench/restart_probe.py) and a reader
     process killed with SIGKILL at a random moment after its first sample and started again
     after a random pause (as a restarted node comes back), ``cycles`` times in each of
     ``variants`` ({name: environment}).  Per variant: how many restarted readers matched the
-    writer and then got no sample within PROBE_DATA_DEADLINE_S, the first such cycle, and the
-    time from the match to the first sample (p50, max).
+    writer and then got no sample within PROBE_DATA_DEADLINE_S, the first such cycle, the
+    time from the match to the first sample (p50, max), and how often the writer's publish()
+    took longer than ten periods (its longest: a 1 kHz loop that waits this long on the
+    transport misses its ticks).
     """
-    import subprocess
     import sys
     from redelta_bringup.processes import spawn
     probe = [sys.executable, str(Path(__file__).resolve().parent / 'restart_probe.py')]
     rng = np.random.default_rng(PROBE_SEED)
     out = {}
     for name, variant in variants.items():
-        writer = spawn(probe + ['--role', 'writer'], env=variant, stdout=subprocess.DEVNULL)
+        writer_log = Path(logs) / f'probe_writer_{name}.log'
+        with open(writer_log, 'wb') as log:
+            writer = spawn(probe + ['--role', 'writer'], env=variant, stdout=log)
         no_data, never_matched, first_gap, to_data = 0, 0, None, []
         try:
             for cycle in range(cycles):
@@ -373,18 +378,38 @@ def probe(variants, cycles):
                 else:
                     to_data.append(max(reader.events['got'] - reader.events['matched'], 0.0)
                                    * 1e3)
-                    # killed at a moment of its work, not right after its first sample
-                    threading_wait(rng.uniform(0.05, 0.5))
+                    # killed at a moment of its work, not right after its first sample, and
+                    # often after its dead predecessor's lease ran out beside it
+                    threading_wait(rng.uniform(0.05, PROBE_MAX_ALIVE_S))
                 reader.kill()
                 threading_wait(rng.uniform(0.0, PROBE_MAX_PAUSE_S))
         finally:
             writer.kill()
             writer.wait()
+        slow = [float(line.split()[1]) for line in writer_log.read_text(errors='replace')
+                .splitlines() if line.startswith('slow ') and len(line.split()) == 3]
         out[name] = {'cycles': cycles, 'matched_without_data': no_data,
                      'first_cycle_without_data': first_gap, 'never_matched': never_matched,
                      'match_to_first_sample_p50_ms': _percentile(to_data, 50),
-                     'match_to_first_sample_max_ms': _percentile(to_data, 100)}
+                     'match_to_first_sample_max_ms': _percentile(to_data, 100),
+                     'writer_publishes_over_10_ms': len(slow),
+                     'writer_publish_max_ms': max(slow, default=None)}
     return out
+
+
+def shared_memory_environment(env, folder):
+    """``env`` with the nodes' profile less its user-data locators (written to ``folder``):
+    the same lease, user data in shared memory, where rmw_fastrtps puts it by default.
+    """
+    import re
+    from redelta_nodes.runtime import PROFILE, PROFILE_VARIABLE
+    text = re.sub(r'\s*<defaultUnicastLocatorList>.*?</defaultUnicastLocatorList>', '',
+                  PROFILE.read_text(), flags=re.S)
+    if text == PROFILE.read_text():
+        raise RuntimeError(f'{PROFILE}: no defaultUnicastLocatorList to leave out')
+    path = Path(folder) / 'shared_memory.xml'
+    path.write_text(text)
+    return dict(env, **{PROFILE_VARIABLE: str(path)})
 
 
 def threading_wait(seconds):
@@ -432,7 +457,9 @@ def run(output_dir):
     baseline, baseline_cycles = layout_cycles(config, robot, (DEFAULT_LAYOUT,),
                                               logs / 'fastdds_defaults', defaults)
     result['baseline_fastdds_defaults'] = baseline[DEFAULT_LAYOUT]
-    result['probe'] = probe({'fastdds_defaults': defaults, 'profile': env}, PROBE_CYCLES)
+    result['probe'] = probe({'fastdds_defaults': defaults,
+                             'shared_memory': shared_memory_environment(env, logs),
+                             'profile': env}, PROBE_CYCLES, logs)
     result.update({'robot': robot.name, 'rate_hz': RATE, 'cycles_per_layout': CYCLES,
                    'layouts': list(LAYOUTS), 'profile': env[PROFILE_VARIABLE],
                    'logs': str(logs)})

@@ -4,9 +4,9 @@ decode, interleaved, median of REPEATS), and a sensor_msgs/JointState ping-pong 
 distributor's answer to a state, without the work): two nodes in one process or in two,
 EventsExecutor or SingleThreadedExecutor, samples as message objects or as bytes, and
 between two processes under the nodes' Fast DDS profile (redelta_nodes/fastdds_profile.xml:
-the participant lease) against Fast DDS's own defaults, interleaved, median of
-PROFILE_REPEATS (with ROS_AUTOMATIC_DISCOVERY_RANGE LOCALHOST, rmw_fastrtps sets the
-transports itself, shared memory and UDPv4, in both).  The chain
+user data over UDPv4, the participant lease) against Fast DDS's own defaults (user data in
+shared memory: with ROS_AUTOMATIC_DISCOVERY_RANGE LOCALHOST, rmw_fastrtps sets the transports
+itself, shared memory and UDPv4), interleaved, median of PROFILE_REPEATS.  The chain
 pays these per step: its layouts (one process per node, or shared processes) and the raw
 per-step topics come from these figures (docs/nodes.md, "Process layouts").  Also what one
 diagnostics report costs the plant and the distributor per timing series: p50 and p99 of a

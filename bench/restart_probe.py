@@ -1,8 +1,9 @@
 """A bare writer and reader for bench_restart.py's transport probe: ``--role writer``
 publishes a sensor_msgs/JointState every millisecond on ``probe`` (reliable, keep-last 1,
-volatile: the plant's joint_states in real time); ``--role reader`` subscribes and prints
-``matched`` once its reader has matched a writer and ``got`` at its first sample, each with
-the time.monotonic() of the event, then spins until killed."""
+volatile: the plant's joint_states in real time) and prints ``slow`` with the duration (ms)
+and the time.monotonic() of every publish() that took longer than SLOW_PUBLISH_S; ``--role
+reader`` subscribes and prints ``matched`` once its reader has matched a writer and ``got``
+at its first sample, each with the time.monotonic() of the event, then spins until killed."""
 
 import argparse
 import time
@@ -12,6 +13,8 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from redelta_nodes import qos
+
+SLOW_PUBLISH_S = 0.010      # ten periods of the writer
 
 
 def main():
@@ -26,7 +29,11 @@ def main():
 
         def tick():
             msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(time.time_ns(), 10**9)
+            started = time.monotonic()
             pub.publish(msg)
+            took = time.monotonic() - started
+            if took > SLOW_PUBLISH_S:
+                print(f'slow {took * 1e3:.3f} {started:.6f}', flush=True)
         node.create_timer(0.001, tick)
     else:
         said = set()

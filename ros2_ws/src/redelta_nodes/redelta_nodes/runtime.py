@@ -6,13 +6,15 @@ profile, and (Linux) the signal that ends it when its parent dies.
 - **Fast DDS profile.** :data:`PROFILE` (fastdds_profile.xml, installed with this package) is
   the ``FASTRTPS_DEFAULT_PROFILES_FILE`` of every node (:func:`redelta_nodes.common.init_ros`)
   and runner (``redelta_bringup.processes.runner_environment``) unless a profiles file is
-  set already: a participant that stops announcing itself is forgotten after 2 s instead of
-  Fast DDS's 20 s.  A node killed with SIGKILL announces nothing; its restarted successor
-  takes the same UDP ports and shared-memory port ids, and while the dead participant was
-  still known beside it, the restarted node matched its peers and at times got nothing from
-  them (docs/robustness.md, "Crashes and restarts").  With ROS_AUTOMATIC_DISCOVERY_RANGE
-  LOCALHOST, rmw_fastrtps chooses the transports itself (shared memory and UDPv4), so
-  FASTDDS_BUILTIN_TRANSPORTS has no effect there.
+  set already: user data over UDPv4 (no reader announces a shared-memory locator), and a
+  participant that stops announcing itself forgotten after 2 s instead of Fast DDS's 20 s.
+  A node killed with SIGKILL announces nothing; its restarted successor takes the same UDP
+  ports and shared-memory port ids, and while the dead participant was still known beside
+  it, or while data went through shared memory, restarted nodes at times got nothing from
+  their peers and writers blocked in publish() (docs/robustness.md, "Every restart
+  reconnects").  With ROS_AUTOMATIC_DISCOVERY_RANGE LOCALHOST, rmw_fastrtps chooses the
+  transports itself (shared memory and UDPv4), so FASTDDS_BUILTIN_TRANSPORTS has no effect
+  there; the locators are what a profile can choose.
 - **Parent death.** :func:`parent_death_preexec` is a ``preexec_fn`` for subprocess that sets
   the child's parent-death signal (``prctl(PR_SET_PDEATHSIG)``), so the child ends when its
   runner does, even when the runner is killed with SIGKILL.  Linux sends it when the *thread*
