@@ -143,6 +143,7 @@ def write(bench_dir, doc_path):
     bench_dir = Path(bench_dir)
     summary = json.loads((bench_dir / 'summary.json').read_text())
     command = summary.get('command', f'python bench/run.py --output {bench_dir}')
+    today = f'{datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d}'
     lines = [
         '# Benchmarks',
         '',
@@ -151,14 +152,20 @@ def write(bench_dir, doc_path):
         'Figures are medians or percentiles measured side by side in one run; they depend on '
         'the machine and its load, and no test asserts them.',
         '',
-        f'- date (UTC): {datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d}',
+        f'- date (UTC): {summary.get("date", today)}',
         f'- commit: {summary.get("commit", "not recorded")}',
         f'- machine: {_cpu_model()}, {os.cpu_count()} cores, {platform.platform()}, '
         f'Python {platform.python_version()}',
         f'- command: `{command}`',
-        f'- load average (1 min) when this was written: {_load()}',
-        '',
     ]
+    lines += [f'- then: `{rerun}`' for rerun in summary.get('reruns', [])]
+    later = [f'{name} (commit {module["commit"]}, {module["date"]})'
+             for name, module in summary.get('modules', {}).items()
+             if (module['commit'], module['date']) != (summary.get('commit'),
+                                                       summary.get('date', today))]
+    if later:
+        lines.append(f'- measured by the later runs: {", ".join(later)}')
+    lines += [f'- load average (1 min) when this was written: {_load()}', '']
     for name, result in summary['results'].items():
         lines += [f'## {name} (`bench/bench_{name}.py`)', '']
         description = _description(name)

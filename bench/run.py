@@ -4,11 +4,14 @@ Each module defines ``run(output_dir: pathlib.Path) -> dict`` returning its figu
 percentiles, ratios measured side by side in one run); one with ``IN_DEFAULT_RUN = False``
 (the soak) runs only when named in --only; one whose run() takes ``long`` gets --long.  Usage:
     python bench/run.py --output output/bench [--only distributor capability ...] [--long]
-        [--doc docs/benchmarks.md]
---doc writes the benchmarks document from the run's JSON (bench/report.py).
+        [--merge] [--doc docs/benchmarks.md]
+--doc writes the benchmarks document from the run's JSON (bench/report.py).  --merge reruns
+the modules of --only into an output folder that holds a run already: the other modules'
+figures stay, and the summary (and the document) names the commit and date of each module.
 """
 
 import argparse
+import datetime
 import importlib.util
 import inspect
 import json
@@ -30,6 +33,19 @@ def _commit():
         return 'unknown'
 
 
+def _merged(previous, summary, written):
+    """``summary`` of a rerun on top of the ``previous`` run's (whose summary was written on
+    the date ``written``, for a summary that names none): its results and, per module, the
+    commit and date it ran at.
+    """
+    base = {'commit': previous.get('commit', 'unknown'), 'date': previous.get('date', written)}
+    modules = {name: previous.get('modules', {}).get(name, base)
+               for name in previous.get('results', {})}
+    return dict(summary, results=dict(previous.get('results', {})), modules=modules, **base,
+                command=previous.get('command', ''),
+                reruns=previous.get('reruns', []) + [summary['command']])
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--output', default='output/bench', help='folder for the JSON files')
@@ -39,17 +55,25 @@ def main(argv=None):
                         help='longer runs where a module has them (chain: 60 s real time)')
     parser.add_argument('--doc', default=None,
                         help='write the benchmarks document (markdown) here after the run')
+    parser.add_argument('--merge', action='store_true',
+                        help='keep the other modules of the run in --output (its summary.json)')
     args = parser.parse_args(argv if argv is not None else sys.argv[1:])
     output = Path(args.output)
     output.mkdir(parents=True, exist_ok=True)
     modules = sorted(HERE.glob('bench_*.py'))
     if args.only:
         modules = [m for m in modules if m.stem[len('bench_'):] in args.only]
+    commit, date = _commit(), f'{datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d}'
     summary = {'machine': {'python': platform.python_version(), 'platform': platform.platform()},
-               'commit': _commit(),
+               'commit': commit, 'date': date,
                'command': ' '.join(['python bench/run.py'] + list(argv if argv is not None
                                                                   else sys.argv[1:])),
-               'results': {}}
+               'results': {}, 'modules': {}}
+    previous = output / 'summary.json'
+    if args.merge and previous.exists():
+        written = datetime.datetime.fromtimestamp(previous.stat().st_mtime,
+                                                  datetime.timezone.utc)
+        summary = _merged(json.loads(previous.read_text()), summary, f'{written:%Y-%m-%d}')
     for path in modules:
         name = path.stem[len('bench_'):]
         spec = importlib.util.spec_from_file_location(path.stem, path)
@@ -65,6 +89,7 @@ def main(argv=None):
         result['wall_time_s'] = time.perf_counter() - start
         (output / f'{name}.json').write_text(json.dumps(result, indent=2))
         summary['results'][name] = result
+        summary['modules'][name] = {'commit': commit, 'date': date}
         print(json.dumps(result, indent=2), flush=True)
     (output / 'summary.json').write_text(json.dumps(summary, indent=2))
     print(f'wrote {output}/summary.json')
