@@ -83,8 +83,8 @@ def _measure(task, designs, workers, warm):
     """One measurement on a LocalCluster of ``workers`` started for it, as a search runs one
     (an idle second cluster beside it takes CPU from the measured workers), warmed on the
     first ``warm`` designs (kernels loaded on every worker): (evaluations per s, the workers'
-    CPU time per s of wall time, the results, the batch lengths, the empty-task round trip ms
-    per task).
+    CPU time per s of wall time, the results, the batch lengths, and on 1 worker the
+    empty-task round trip ms per task, else None).
     """
     from redelta_studies.design.execution import DaskExecutor
     with DaskExecutor(workers=workers) as executor:
@@ -94,9 +94,11 @@ def _measure(task, designs, workers, warm):
         results = executor.evaluate(task, designs)
         wall = time.perf_counter() - started
         cpu_after = executor.client.run(time.process_time)
-        started = time.perf_counter()
-        executor.run(_empty, task, list(range(EMPTY_TASKS)))
-        empty = 1e3 * (time.perf_counter() - started) / len(executor.sizes(EMPTY_TASKS))
+        empty = None
+        if workers == 1:
+            started = time.perf_counter()
+            executor.run(_empty, task, list(range(EMPTY_TASKS)))
+            empty = 1e3 * (time.perf_counter() - started) / len(executor.sizes(EMPTY_TASKS))
         sizes = executor.sizes(len(designs))
     cores = sum(cpu_after[w] - cpu[w] for w in cpu) / wall
     return len(designs) / wall, cores, results, sizes, empty

@@ -403,9 +403,10 @@ def shared_memory_environment(env, folder):
     """
     import re
     from redelta_nodes.runtime import PROFILE, PROFILE_VARIABLE
+    profile = PROFILE.read_text()
     text = re.sub(r'\s*<defaultUnicastLocatorList>.*?</defaultUnicastLocatorList>', '',
-                  PROFILE.read_text(), flags=re.S)
-    if text == PROFILE.read_text():
+                  profile, flags=re.S)
+    if text == profile:
         raise RuntimeError(f'{PROFILE}: no defaultUnicastLocatorList to leave out')
     path = Path(folder) / 'shared_memory.xml'
     path.write_text(text)

@@ -10,8 +10,8 @@ learns why.  A goal is put in play as it is accepted, in the callback that sends
 response, so whatever a client sends after that response finds it in play.  A taken goal
 replaces the rest of the plan through the same code path as a goal on the ``goal`` topic
 (:meth:`TrajectoryNode._apply`): a motion in progress is retargeted without a jump, a hold is
-left.  A newer goal (either action or the topic) aborts the running
-one with that reason; a cancel brings the platform to rest on its path
+left.  A newer goal (either action or the topic) aborts the running one with that reason; a
+cancel brings the platform to rest on its path
 (:meth:`redelta_core.motion.trajectory.MotionPlan.stop`, within the jerk limits) and the plan
 then holds there; a fault hold (real time) aborts the goal with the hold's reason.
 

@@ -7,8 +7,7 @@ existing scheduler, used as it is).
 Work goes out in batches (a list of items per Dask task, :func:`batches`; by default of
 shrinking lengths, :func:`guided_sizes`) and comes back in the order it went out, whichever
 worker ran it and whenever it finished, so a search's results do not depend on the
-scheduling.  The task is sent to the workers once per run
-(scattered), not with every batch.
+scheduling.  The task is sent to the workers once per run (scattered), not with every batch.
 """
 
 import math
@@ -56,11 +55,15 @@ class SerialExecutor:
     def __init__(self, batch_size=None):
         self.batch_size = batch_size
 
+    def sizes(self, count):
+        """The batch lengths of a call with ``count`` items (all in one without a size)."""
+        return fixed_sizes(count, self.batch_size or max(count, 1))
+
     def run(self, function, task, items):
         """[function(task, batch) for each batch], flattened: one result per item, in order."""
         items = list(items)
-        sizes = fixed_sizes(len(items), self.batch_size or max(len(items), 1))
-        return [result for batch in batches(items, sizes) for result in function(task, batch)]
+        return [result for batch in batches(items, self.sizes(len(items)))
+                for result in function(task, batch)]
 
     def evaluate(self, task, designs):
         """[(record, timings)] of ``designs`` (:func:`..evaluation.evaluate_batch`)."""
@@ -121,7 +124,7 @@ class DaskExecutor(SerialExecutor):
         return self._scattered[key][1]
 
     def sizes(self, count):
-        """The batch lengths of a call with ``count`` items."""
+        """The batch lengths of a call with ``count`` items (without a size: guided_sizes)."""
         if self.batch_size:
             return fixed_sizes(count, self.batch_size)
         return guided_sizes(count, self.workers)
