@@ -41,7 +41,7 @@ $(BUILD_STAMP): $(VENV_STAMP) $(WS_SOURCES)
 	@touch $@
 
 # make test: two workers (pytest-xdist), a module's tests on one of them (tests/conftest.py)
-XDIST ?= -n 2 --dist loadgroup
+XDIST ?= -n 2 --dist loadgroup --no-loadscope-reorder
 test: setup
 	$(ENV) python -m pytest $(XDIST) tests $(WS)/src/*/test $(PYTEST_ARGS)
 

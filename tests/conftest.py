@@ -53,6 +53,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 # the modules that share a session fixture's run together
 SHARED_RUNS = {'test_chain': 'nominal', 'test_layouts': 'nominal',
                'test_demo': 'demo', 'test_readme': 'demo'}
+# ... and hands the groups out in collection order (make test: --no-loadscope-reorder), so the
+# tiers whose groups run node processes for tens of seconds go first and the many short
+# groups of the core tier and the package tests fill both workers up at the end
+TIER_ORDER = ('integration', 'node', 'core')
 
 
 def pytest_addoption(parser):
@@ -67,8 +71,17 @@ def pytest_configure(config):
                             'reports; run with --long (docs/testing.md)')
 
 
+def tier_rank(item):
+    """The place of an item's tier in TIER_ORDER (tests/<tier>/...), the package tests last."""
+    parts = Path(item.path).relative_to(REPO).parts
+    if parts[0] == 'tests' and parts[1] in TIER_ORDER:
+        return TIER_ORDER.index(parts[1])
+    return len(TIER_ORDER)
+
+
 def pytest_collection_modifyitems(config, items):
     skip_long = pytest.mark.skip(reason='long: run with --long (docs/testing.md)')
+    items.sort(key=tier_rank)       # stable: each module's tests keep their order
     for item in items:
         module = item.module.__name__.rsplit('.', 1)[-1] if item.module else item.nodeid
         item.add_marker(pytest.mark.xdist_group(SHARED_RUNS.get(module, module)))
