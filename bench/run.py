@@ -36,14 +36,15 @@ def _commit():
 def _merged(previous, summary, written):
     """``summary`` of a rerun on top of the ``previous`` run's (whose summary was written on
     the date ``written``, for a summary that names none): its results and, per module, the
-    commit and date it ran at.
+    commit and date it ran at; a command run again is listed once, at its latest place.
     """
     base = {'commit': previous.get('commit', 'unknown'), 'date': previous.get('date', written)}
     modules = {name: previous.get('modules', {}).get(name, base)
                for name in previous.get('results', {})}
     return dict(summary, results=dict(previous.get('results', {})), modules=modules, **base,
                 command=previous.get('command', ''),
-                reruns=previous.get('reruns', []) + [summary['command']])
+                reruns=[command for command in previous.get('reruns', [])
+                        if command != summary['command']] + [summary['command']])
 
 
 def main(argv=None):

@@ -37,3 +37,7 @@ def test_a_merged_rerun_keeps_the_other_modules_and_names_its_commit(tmp_path):
     assert 'measured by the later runs: design (commit bbbb222, 2026-12-24)' in text
     assert 'wire (commit' not in text
     assert '| `round_trip_p50_us` | 175 |' in text and '| `rate` | 4 |' in text
+    # the same rerun once more: listed once, after a rerun of another module
+    other = dict(rerun, command='python bench/run.py --only wire --merge')
+    again = run._merged(run._merged(merged, other, '2026-12-24'), rerun, '2026-12-24')
+    assert again['reruns'] == [other['command'], rerun['command']]
