@@ -21,6 +21,7 @@ import pytest
 from hypothesis import settings
 
 from redelta_bringup.processes import runner_environment
+from redelta_nodes.runtime import set_parent_death_signal
 
 REPO = Path(__file__).resolve().parents[1]
 CONFIG = REPO / 'config'
@@ -37,6 +38,10 @@ os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 # the nodes' Fast DDS profile in this process too, and every process a test starts (a node a
 # test's shell starts included) ends with the process that started it
 runner_environment(os.environ)
+if 'PYTEST_XDIST_WORKER' in os.environ:
+    # a worker, and with it every process its tests started, ends with the pytest process
+    # that started it at once, not only once it notices its closed channel
+    set_parent_death_signal()
 os.environ.setdefault('MPLBACKEND', 'Agg')
 
 os.environ.setdefault('HYPOTHESIS_STORAGE_DIRECTORY',

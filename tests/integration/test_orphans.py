@@ -1,5 +1,6 @@
-"""No process outlives its runner: the demo and the chain runner (redelta_bringup.chain)
-killed with SIGKILL once their nodes are up leave no node running, and a child that
+"""No process outlives its runner: the demo, the chain runner (redelta_bringup.chain) and a
+pytest-xdist run of the suite killed with SIGKILL once their nodes are up leave no process
+running, and a child that
 redelta_bringup.processes.spawn started from a thread that ended lives on (the kernel's
 parent-death signal fires when the forking *thread* ends: spawn forks from a long-lived one).
 
@@ -81,13 +82,14 @@ def statuses(node):
     return names
 
 
-def kill_when_up_and_wait(ros_node, command, nodes, log):
-    """Start ``command`` (a runner), wait until ``nodes`` report on /diagnostics, SIGKILL the
-    runner, and return (its descendants when it was killed, those alive DEADLINE_S later).
+def kill_when_up_and_wait(ros_node, command, nodes, log, env=None):
+    """Start ``command`` (a runner, with ``env``), wait until ``nodes`` report on
+    /diagnostics, SIGKILL the runner, and return (its descendants when it was killed, those
+    alive DEADLINE_S later).
     """
     names = statuses(ros_node)
     with open(log, 'w') as out:
-        runner = spawn(command, cwd=REPO, stdout=out, stderr=subprocess.STDOUT)
+        runner = spawn(command, cwd=REPO, stdout=out, stderr=subprocess.STDOUT, env=env)
     children = {}
     try:
         class Runner:                   # what spin_until watches
@@ -176,3 +178,16 @@ def test_a_child_spawned_for_a_thread_that_ended_lives_on():
         if child.poll() is None:
             child.kill()
             child.wait()
+
+
+def test_a_test_runs_processes_end_with_pytest(ros_node, tmp_path):
+    """make test killed: its xdist worker and the chain a test of it started end too."""
+    env = {k: v for k, v in os.environ.items() if k != 'PYTEST_XDIST_WORKER'}
+    env['REDELTA_TEST_DOMAIN_ID'] = os.environ['ROS_DOMAIN_ID']     # its gw0 on this domain
+    command = [sys.executable, '-m', 'pytest', '-n', '1', '-p', 'no:cacheprovider',
+               '--basetemp', str(tmp_path / 'run'), 'tests/integration/test_time_optimal_chain.py']
+    children, left = kill_when_up_and_wait(ros_node, command, NODES, tmp_path / 'pytest.log',
+                                           env=env)
+    # the worker and the chain's node processes
+    assert len(children) >= 1 + len(NODES), children
+    assert not left, f'{len(left)} of the run\'s {len(children)} processes outlived it'
