@@ -6,11 +6,12 @@ twice.
 """
 
 import re
-import subprocess
 import sys
 from collections import defaultdict
 
 from conftest import REPO, TIER_ORDER
+
+from redelta_bringup.processes import run_child
 
 # three quick modules of several tests each
 MODULES = ('tests/core/test_linkage.py', 'tests/core/test_stiffness.py',
@@ -26,8 +27,8 @@ def make_variable(name):
 
 
 def run_pytest(*args):
-    result = subprocess.run([sys.executable, '-m', 'pytest', '-p', 'no:cacheprovider', *args],
-                            cwd=REPO, capture_output=True, text=True, timeout=300)
+    result = run_child([sys.executable, '-m', 'pytest', '-p', 'no:cacheprovider', *args],
+                       cwd=REPO, capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
     return result.stdout
 

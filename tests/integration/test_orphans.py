@@ -1,8 +1,8 @@
 """No process outlives its runner: the demo, the chain runner (redelta_bringup.chain) and a
 pytest-xdist run of the suite killed with SIGKILL once their nodes are up leave no process
-running, and a child that
-redelta_bringup.processes.spawn started from a thread that ended lives on (the kernel's
-parent-death signal fires when the forking *thread* ends: spawn forks from a long-lived one).
+running, and a child that redelta_bringup.processes.spawn started from a thread that ended
+lives on (the kernel's parent-death signal fires when the forking *thread* ends: spawn forks
+from a long-lived one).
 
 Each runner is a process of its own; its node processes are read from /proc (its
 descendants), and after the kill every one of them must be gone within DEADLINE_S.  Whatever
@@ -180,7 +180,7 @@ def test_a_child_spawned_for_a_thread_that_ended_lives_on():
             child.wait()
 
 
-def test_a_test_runs_processes_end_with_pytest(ros_node, tmp_path):
+def test_a_pytest_runs_processes_end_with_it(ros_node, tmp_path):
     """make test killed: its xdist worker and the chain a test of it started end too."""
     env = {k: v for k, v in os.environ.items() if k != 'PYTEST_XDIST_WORKER'}
     env['REDELTA_TEST_DOMAIN_ID'] = os.environ['ROS_DOMAIN_ID']     # its gw0 on this domain
