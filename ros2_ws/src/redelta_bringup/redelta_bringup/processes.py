@@ -16,7 +16,8 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
-from redelta_nodes.runtime import DIE_WITH_PARENT, parent_death_preexec, set_default_profile
+from redelta_nodes.runtime import (DIE_WITH_PARENT, STACK_DUMP_SIGNAL, parent_death_preexec,
+                                   set_default_profile)
 
 NS = 1_000_000_000
 NODES = ('plant', 'distributor', 'kinematics', 'trajectory')
@@ -258,7 +259,8 @@ class NodeProcess:
 
     def stop(self, timeout=10.0):
         """Stop (SIGINT unless :meth:`interrupt` sent it) and wait; returns the exit code
-        (None if never started).
+        (None if never started).  A process still running after ``timeout`` s is asked for
+        its threads' stacks (STACK_DUMP_SIGNAL: they go to its log), then killed.
         """
         if self.process is None:
             return None
@@ -267,11 +269,22 @@ class NodeProcess:
             try:
                 self.process.wait(timeout)
             except subprocess.TimeoutExpired:
+                self._dump_stacks()
                 os.killpg(self.process.pid, signal.SIGKILL)
                 self.process.wait(5.0)
         if not self._log.closed:
             self._log.close()
         return self.process.returncode
+
+    def _dump_stacks(self, wait=1.0):
+        """Ask the running process for its stacks (its log gets them) and give it ``wait`` s."""
+        if STACK_DUMP_SIGNAL is None:
+            return
+        try:
+            self.process.send_signal(STACK_DUMP_SIGNAL)
+            self.process.wait(wait)
+        except (OSError, subprocess.TimeoutExpired):
+            pass
 
     def output(self):
         return self.log_path.read_text() if self.log_path.exists() else ''

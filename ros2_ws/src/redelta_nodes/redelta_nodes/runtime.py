@@ -1,7 +1,7 @@
 # Copyright 2026 The redelta authors
 # SPDX-License-Identifier: Apache-2.0
 """What a redelta process sets up before rclpy starts (no rclpy import here): its Fast DDS
-profile, and (Linux) the signal that ends it when its parent dies.
+profile, (Linux) the signal that ends it when its parent dies, and a stack dump on request.
 
 - **Fast DDS profile.** :data:`PROFILE` (fastdds_profile.xml, installed with this package) is
   the ``FASTRTPS_DEFAULT_PROFILES_FILE`` of every node (:func:`redelta_nodes.common.init_ros`)
@@ -21,9 +21,13 @@ profile, and (Linux) the signal that ends it when its parent dies.
   that forked the child ends: fork from the main thread or from one that lives as long as
   the process.  A process started further down (by a shell a runner started) sets it on
   itself when :data:`DIE_WITH_PARENT` is ``1`` in its environment (:func:`prepare_process`).
+- **Where is it stuck.** :data:`STACK_DUMP_SIGNAL` (SIGUSR1) writes the Python stack of every
+  thread to stderr (:mod:`faulthandler`): a runner whose child does not stop on SIGINT asks
+  for it before the SIGKILL, so that the child's log says where it hung.
 """
 
 import ctypes
+import faulthandler
 import os
 import signal
 import sys
@@ -32,6 +36,7 @@ from pathlib import Path
 PROFILE = Path(__file__).resolve().with_name('fastdds_profile.xml')
 PROFILE_VARIABLE = 'FASTRTPS_DEFAULT_PROFILES_FILE'     # the name Fast DDS 2.x reads
 DIE_WITH_PARENT = 'REDELTA_DIE_WITH_PARENT'
+STACK_DUMP_SIGNAL = getattr(signal, 'SIGUSR1', None)
 PR_SET_PDEATHSIG = 1
 
 
@@ -104,10 +109,13 @@ def parent_death_preexec(signum=signal.SIGKILL):
 
 
 def prepare_process(env=None):
-    """Before rclpy starts in a node process: the default Fast DDS profile, and the
-    parent-death signal if ``DIE_WITH_PARENT`` is ``1`` in ``env`` (default os.environ).
+    """Before rclpy starts in a node process: the default Fast DDS profile, the stack dump on
+    STACK_DUMP_SIGNAL, and the parent-death signal if ``DIE_WITH_PARENT`` is ``1`` in ``env``
+    (default os.environ).
     """
     env = os.environ if env is None else env
     set_default_profile(env)
+    if STACK_DUMP_SIGNAL is not None:
+        faulthandler.register(STACK_DUMP_SIGNAL, all_threads=True)
     if env.get(DIE_WITH_PARENT) == '1':
         set_parent_death_signal()
