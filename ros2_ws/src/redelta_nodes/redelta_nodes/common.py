@@ -2,6 +2,7 @@
 # SPDX-License-Identifier: Apache-2.0
 """Plumbing shared by the redelta nodes: clean start/stop, diagnostics, dropped messages."""
 
+import faulthandler
 import gc
 import signal
 import sys
@@ -25,6 +26,10 @@ OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.E
 DEFAULT_NAMESPACE = 'delta'
 
 STEADY = Clock(clock_type=ClockType.STEADY_TIME)
+# s from a stop request to the end of the process: past it the stop is stuck (a callback that
+# does not return, a DDS deletion that never does), and the process dumps its stacks and ends.
+# Below the 10 s a redelta runner gives a process after SIGINT before it sends SIGKILL.
+STOP_LIMIT_S = 8.0
 
 
 EXECUTORS = ('events', 'single_threaded')
@@ -55,12 +60,14 @@ class StopSignal:
     first signal only sets the request (and calls ``on_stop`` callbacks, e.g. to end a
     wall-clock wait); a second SIGINT raises KeyboardInterrupt, for a node that does not
     stop.  :meth:`install` needs ``rclpy.init(signal_handler_options=SignalHandlerOptions.NO)``
-    (:func:`init_ros`).
+    (:func:`init_ros`).  ``limit``: s from the first request to the end of the process,
+    whatever it is doing by then (:func:`bound_the_stop`); None for no bound.
     """
 
-    def __init__(self):
+    def __init__(self, limit=None):
         self.event = threading.Event()
         self.on_stop = []
+        self.limit = limit
 
     def install(self):
         signal.signal(signal.SIGINT, self._handle)
@@ -70,6 +77,8 @@ class StopSignal:
     def _handle(self, signum, frame):
         if self.event.is_set() and signum == signal.SIGINT:
             raise KeyboardInterrupt
+        if self.limit is not None and not self.event.is_set():
+            bound_the_stop(self.limit)
         self.event.set()
         for callback in self.on_stop:
             callback()
@@ -78,14 +87,25 @@ class StopSignal:
         return self.event.is_set()
 
 
+def bound_the_stop(limit=STOP_LIMIT_S):
+    """End this process ``limit`` s from now, whatever it is doing then: faulthandler's own
+    thread (it needs no GIL, so a main thread stuck in a native call cannot hold it up) writes
+    every thread's stack to stderr and exits with status 1.  A runner then gets a stack instead
+    of a process it must kill without knowing where it hung.  Armed once, by the stop request
+    (or by a teardown that no request began), and left armed through the interpreter's exit;
+    a process that ends in time never sees it fire.
+    """
+    faulthandler.dump_traceback_later(limit, exit=True)
+
+
 def init_ros(args=None):
     """rclpy.init without rclpy's signal handlers, after the process's Fast DDS profile and
     parent-death signal (:func:`redelta_nodes.runtime.prepare_process`); returns the
-    installed :class:`StopSignal`.
+    installed :class:`StopSignal`, which ends the process STOP_LIMIT_S after a stop request.
     """
     prepare_process()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    return StopSignal().install()
+    return StopSignal(STOP_LIMIT_S).install()
 
 
 def spin(executor, kind, stop, node):
@@ -142,6 +162,7 @@ def run_nodes(factories, args=None, name='redelta node', intra_process=False):
     """
     stop = init_ros(args)
     nodes = []
+    executor = None
     code = 0
     try:
         for factory in factories:
@@ -174,10 +195,23 @@ def run_nodes(factories, args=None, name='redelta node', intra_process=False):
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        for node in reversed(nodes):
-            node.destroy_node()
+        if not stop and stop.limit is not None:
+            bound_the_stop(stop.limit)
+        release(executor, nodes)
         rclpy.try_shutdown()
     return code
+
+
+def release(executor, nodes):
+    """Destroy ``nodes`` (the last one built first) after ``executor`` (or None) has let go of
+    them: an executor still holding a node keeps its DDS entities (an EventsExecutor does, and
+    with them the participant that rmw_fastrtps deletes with the last node) past
+    ``destroy_node``, to the context's shutdown or the interpreter's exit.
+    """
+    if executor is not None:
+        executor.shutdown()
+    for node in reversed(nodes):
+        node.destroy_node()
 
 
 class Diagnostics:

@@ -170,6 +170,14 @@ class GoalActions:
                 (RunTask, 'run_task', self._take_run_task, self._execute_run_task))]
         self.create_timer(1.0 / self.params['feedback_rate'], self._on_goal_tick, clock=STEADY)
 
+    def destroy_node(self):
+        # an ActionServer is a waitable, which Node.destroy_node leaves alive: its services and
+        # topics would stay in the graph until the interpreter's exit
+        for server in getattr(self, 'action_servers', []):
+            server.destroy()
+        self.action_servers = []
+        return super().destroy_node()
+
     # ------------------------------------------------------------------ requests
     def _on_goal_request(self, goal):
         """The protocol's answer: ACCEPT unless more than ``max_goal_rate`` goals come."""
