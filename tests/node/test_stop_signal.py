@@ -10,7 +10,7 @@ import time
 
 import pytest
 
-from redelta_bringup.processes import NodeProcess, run_child
+from redelta_bringup.processes import STOP_TIMEOUT_S, NodeProcess, run_child
 
 DEADLINE_S = 30.0       # for a child process that must end by itself
 
@@ -80,7 +80,7 @@ def test_a_stop_in_time_is_not_cut_short():
 
 def test_init_ros_bounds_the_stop():
     from redelta_nodes import common
-    assert 0.0 < common.STOP_LIMIT_S < NodeProcess.stop.__defaults__[0]
+    assert 0.0 < common.STOP_LIMIT_S < STOP_TIMEOUT_S      # the node's report comes first
     result, _ = run_python('''
         from redelta_nodes.common import STOP_LIMIT_S, init_ros
         stop = init_ros()

@@ -206,6 +206,11 @@ INTRA_PROCESS_LAYOUTS = frozenset({'control_loop'})
 DEFAULT_LAYOUT = 'control_loop'
 
 
+# s a runner waits for a process after SIGINT before it asks for its stacks and kills it; a
+# node bounds its own stop below this (redelta_nodes.common.STOP_LIMIT_S)
+STOP_TIMEOUT_S = 10.0
+
+
 class NodeProcess:
     """One node as a child process in a session of its own, which ends when this process
     does (:func:`spawn`); stdout and stderr go to ``log_path``.  ``command``: the executable
@@ -257,7 +262,7 @@ class NodeProcess:
             self.process.send_signal(signal.SIGINT)
             self._interrupted = True
 
-    def stop(self, timeout=10.0):
+    def stop(self, timeout=STOP_TIMEOUT_S):
         """Stop (SIGINT unless :meth:`interrupt` sent it) and wait; returns the exit code
         (None if never started).  A process still running after ``timeout`` s is asked for
         its threads' stacks (STACK_DUMP_SIGNAL: they go to its log), then killed.

@@ -28,7 +28,8 @@ DEFAULT_NAMESPACE = 'delta'
 STEADY = Clock(clock_type=ClockType.STEADY_TIME)
 # s from a stop request to the end of the process: past it the stop is stuck (a callback that
 # does not return, a DDS deletion that never does), and the process dumps its stacks and ends.
-# Below the 10 s a redelta runner gives a process after SIGINT before it sends SIGKILL.
+# Below the 10 s a redelta runner gives a process after SIGINT before it sends SIGKILL
+# (redelta_bringup.processes.STOP_TIMEOUT_S).
 STOP_LIMIT_S = 8.0
 
 
