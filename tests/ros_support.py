@@ -118,3 +118,17 @@ def resume_a_fault_hold(run, monitor, now, period=1.0):
             run.resume_calls.append(run.resume_client.call_async(Trigger.Request()))
             run.resumed_at = now
     return holding
+
+
+def exit_report(run, tail=6000):
+    """The exit codes of ``run``'s processes, and the end of the log of each that did not end
+    with 0 (a stop that hit the node's bound leaves every thread's stack there), as one
+    string: an assertion's message that pytest shows whole.
+    """
+    lines = [f'exit codes: {run.exit_codes}']
+    logs = run.logs()
+    for label, code in run.exit_codes.items():
+        if code != 0:
+            lines.append(f'--- {label} (exit {code}), the end of its log:\n'
+                         f'{logs.get(label, "")[-tail:]}')
+    return '\n'.join(lines)

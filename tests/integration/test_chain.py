@@ -11,6 +11,7 @@ energy-weighted QP vs pinv on 4n-1, an actuator failure mid-cycle, and the execu
 import numpy as np
 import pytest
 from conftest import CONFIG, REPO
+from ros_support import exit_report
 
 from redelta_bringup.chain import DEFAULT_LAYOUT
 from redelta_core import load_robot
@@ -61,7 +62,7 @@ def lost_steps(run, steps=None):
 
 
 def check_clean(run):
-    assert all(code == 0 for code in run.exit_codes.values()), (run.exit_codes, run.logs())
+    assert all(code == 0 for code in run.exit_codes.values()), exit_report(run)
     # Nothing of the start is lost to discovery: the plant waits for its pose and state
     # readers, the distributor for its command readers, the references are transient-local.
     # Later the monitor (in this process) loses samples only when the whole process is held
@@ -295,7 +296,7 @@ def test_frozen_monitor_loses_no_sample(nominal):
     reference and command, the pattern a loaded CI machine once showed."""
     freeze = nominal.freeze
     assert freeze.child is not None and freeze.child.wait(timeout=10.0) == 0
-    assert all(code == 0 for code in nominal.exit_codes.values()), nominal.exit_codes
+    assert all(code == 0 for code in nominal.exit_codes.values()), exit_report(nominal)
     lost = lost_steps(nominal)
     assert all(len(v) == 0 for v in lost.values()), lost
     assert np.max(nominal.error) < 1e-4

@@ -19,7 +19,7 @@ import time
 import numpy as np
 import pytest
 from conftest import CONFIG
-from ros_support import REAL_TIME_OVERRIDES, REAL_TIME_RATE, latest_series
+from ros_support import REAL_TIME_OVERRIDES, REAL_TIME_RATE, exit_report, latest_series
 
 from redelta_core import load_robot
 from redelta_core.motion.trajectory import load_task, plan_task
@@ -161,7 +161,7 @@ def check_survived(run, peer):
     assert summary['parameter_requests'] > 20 and summary['parameters_accepted'] == 0, summary
     # action goals the trajectory must reject, cancels of unknown goals, capability requests
     assert all(count > 3 for count in summary['action_requests'].values()), summary
-    assert all(code == 0 for code in run.exit_codes.values()), run.exit_codes
+    assert all(code == 0 for code in run.exit_codes.values()), exit_report(run)
     for name, log in run.logs().items():
         assert 'Traceback' not in log, (name, log[-3000:])
     for name in NODES:

@@ -8,7 +8,7 @@ wired loop answers every state with the command stamped with it."""
 import numpy as np
 import pytest
 from conftest import CONFIG
-from ros_support import REAL_TIME_OVERRIDES, REAL_TIME_RATE
+from ros_support import REAL_TIME_OVERRIDES, REAL_TIME_RATE, exit_report
 from test_chain import TASK, check_clean, plan_for, run_chain, torques_within_limits
 
 from redelta_bringup.chain import INTRA_PROCESS_LAYOUTS, LAYOUTS
@@ -108,7 +108,7 @@ def test_real_time_wired_loop_answers_every_state_with_its_stamp(tmp_path, layou
     run = ChainRun(specs, robot.n, int(seconds * rate), tmp_path / 'logs', rate=rate,
                    lockstep=False, joint_names=robot.joint_names, layout=layout)
     run.run(timeout=120.0)
-    assert all(code == 0 for code in run.exit_codes.values()), run.exit_codes
+    assert all(code == 0 for code in run.exit_codes.values()), exit_report(run)
     log = run.logs()['plant+distributor']
     assert 'intra-process: /delta/joint_states from plant to distributor' in log
     assert 'intra-process: /delta/joint_command from distributor to plant' in log

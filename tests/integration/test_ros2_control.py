@@ -10,7 +10,7 @@ import time
 import numpy as np
 import pytest
 from conftest import CONFIG
-from ros_support import (REAL_TIME_OVERRIDES, REAL_TIME_RATE, latest_series,
+from ros_support import (REAL_TIME_OVERRIDES, REAL_TIME_RATE, exit_report, latest_series,
                          resume_a_fault_hold)
 
 from redelta_core import load_robot
@@ -43,7 +43,7 @@ def test_real_time_chain_over_ros2_control(tmp_path):
                    joint_names=robot.joint_names, interface=interface,
                    on_node=lambda run, node: resume_a_fault_hold(run, node, time.monotonic()))
     run.run(timeout=120.0)
-    assert all(code == 0 for code in run.exit_codes.values()), run.exit_codes
+    assert all(code == 0 for code in run.exit_codes.values()), exit_report(run)
     for name, log in run.logs().items():
         assert 'Traceback' not in log, (name, log[-3000:])
     assert 'starting from the measured pose' in run.logs()['trajectory']

@@ -5,6 +5,7 @@ motors to their limits."""
 
 import numpy as np
 from conftest import CONFIG
+from ros_support import exit_report
 
 from redelta_core import load_robot
 from redelta_core.motion.trajectory import load_task, plan_task, prepare_task
@@ -29,7 +30,7 @@ def test_the_chain_plays_the_time_optimal_cycle(tmp_path):
                         max_steps=steps)
     run = ChainRun(specs, robot.n, steps, tmp_path, joint_names=robot.joint_names)
     run.run(timeout=150.0)
-    assert all(code == 0 for code in run.exit_codes.values()), (run.exit_codes, run.logs())
+    assert all(code == 0 for code in run.exit_codes.values()), exit_report(run)
     assert 'time-optimal cycle on 4n-3' in run.logs()['trajectory']
     # the node played the cycle computed here (the same computation, deterministic)
     t = np.arange(steps + 1) * DT
