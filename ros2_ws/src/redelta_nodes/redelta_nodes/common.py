@@ -207,7 +207,7 @@ def release(executor, nodes):
     """Destroy ``nodes`` (the last one built first) after ``executor`` (or None) has let go of
     them: an executor still holding a node keeps its DDS entities (an EventsExecutor does, and
     with them the participant that rmw_fastrtps deletes with the last node) past
-    ``destroy_node``, to the context's shutdown or the interpreter's exit.
+    ``destroy_node``, until the executor itself is freed.
     """
     if executor is not None:
         executor.shutdown()
