@@ -345,11 +345,17 @@ class ChainRun:
         return self
 
     def stop(self):
-        """Stop every process, all at once (SIGINT to each, then the waits); their exit
-        codes by label.
+        """Stop every process, one after the other, the last started first: each one's SIGINT
+        waits for the exit of the one before (:meth:`NodeProcess.stop`).  Their exit codes by
+        label.
+
+        Not all at once, because Fast DDS 2.14 can deadlock the deletion of a participant
+        (eProsima/Fast-DDS#6513): rmw_fastrtps first removes the participant's listener,
+        which waits without a bound for a discovery callback in progress, and in the wheels'
+        build that wait keeps the lock the callback needs to end.  A callback is in progress
+        when a peer removes its endpoints or itself, which is what peers stopping at once do;
+        stopped in turn, each process deletes its participant while its peers run unchanged.
         """
-        for proc in self.processes:
-            proc.interrupt()
         codes = {}
         for proc in reversed(self.processes):
             codes[proc.label] = proc.stop()

@@ -255,9 +255,7 @@ class NodeProcess:
         return self.process is not None and self.process.poll() is None
 
     def interrupt(self):
-        """Send SIGINT (rclpy's clean shutdown) without waiting: several processes then stop
-        at once; :meth:`stop` waits.
-        """
+        """Send SIGINT (rclpy's clean shutdown) without waiting; :meth:`stop` waits."""
         if self.process is not None and self.process.poll() is None and not self._interrupted:
             self.process.send_signal(signal.SIGINT)
             self._interrupted = True
