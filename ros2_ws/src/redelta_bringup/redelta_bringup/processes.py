@@ -8,6 +8,7 @@ runs and records a chain of them.
 """
 
 import os
+import select
 import signal
 import subprocess
 import threading
@@ -270,7 +271,7 @@ class NodeProcess:
         if self.process.poll() is None:
             self.interrupt()
             try:
-                self.process.wait(timeout)
+                self._wait(timeout)
             except subprocess.TimeoutExpired:
                 self._dump_stacks()
                 os.killpg(self.process.pid, signal.SIGKILL)
@@ -278,6 +279,23 @@ class NodeProcess:
         if not self._log.closed:
             self._log.close()
         return self.process.returncode
+
+    def _wait(self, timeout):
+        """Wait up to ``timeout`` s for the process to end, and reap it; TimeoutExpired if it
+        runs on.  Through a pidfd (Linux), which wakes at the exit itself: ``Popen.wait`` with a
+        timeout polls, with sleeps of up to 50 ms, and a chain stops its processes in turn.
+        """
+        try:
+            pidfd = os.pidfd_open(self.process.pid)
+        except (AttributeError, OSError):    # not Linux 5.3 or later, or reaped already
+            return self.process.wait(timeout)
+        try:
+            ended, _, _ = select.select([pidfd], [], [], timeout)
+        finally:
+            os.close(pidfd)
+        if not ended:
+            raise subprocess.TimeoutExpired(self.command, timeout)
+        return self.process.wait()
 
     def _dump_stacks(self, wait=1.0):
         """Ask the running process for its stacks (its log gets them) and give it ``wait`` s."""
