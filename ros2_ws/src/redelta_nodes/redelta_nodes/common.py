@@ -32,6 +32,10 @@ STEADY = Clock(clock_type=ClockType.STEADY_TIME)
 # (redelta_bringup.processes.STOP_TIMEOUT_S).
 STOP_LIMIT_S = 8.0
 
+# s a stop request waits at most for the spin loop to see it (the signal handler runs between
+# spin_once calls); a chain's processes are stopped one after the other, so it adds up.
+STOP_POLL_S = 0.02
+
 
 EXECUTORS = ('events', 'single_threaded')
 
@@ -116,9 +120,9 @@ def spin(executor, kind, stop, node):
     own spin() of rclpy 7.1 hangs without firing timers anyway (seen here with a single steady
     timer); its spin_once returns on every event and after the timeout.  The wait-set executor
     creates a timer per spin_once with a timeout, so it waits without one and a steady wake
-    timer on ``node`` bounds how long a stop request waits (0.2 s).  An exception that escapes
-    a callback anyway (the node's callbacks are guarded, see node_base) is counted by the
-    node's guard and the loop goes on.  Between callbacks it runs what the nodes posted to
+    timer on ``node`` bounds how long a stop request waits (STOP_POLL_S).  An exception that
+    escapes a callback anyway (the node's callbacks are guarded, see node_base) is counted by
+    the node's guard and the loop goes on.  Between callbacks it runs what the nodes posted to
     each other in this process (:mod:`redelta_nodes.transport.bus`).
     """
     guard = getattr(node, 'guard', None)
@@ -137,9 +141,9 @@ def spin(executor, kind, stop, node):
 
     if kind == 'events':
         while not stop and rclpy.ok():
-            once(timeout_sec=0.1)
+            once(timeout_sec=STOP_POLL_S)
     else:
-        wake = node.create_timer(0.2, lambda: None, clock=STEADY)
+        wake = node.create_timer(STOP_POLL_S, lambda: None, clock=STEADY)
         while not stop and rclpy.ok():
             once()
         node.destroy_timer(wake)
