@@ -229,12 +229,10 @@ class NodeProcess:
         self._cwd = None if cwd is None else str(cwd)
         self.process = None
         self._log = None
-        self._interrupted = False
 
     def start(self, append=False):
         """Start the process; ``append`` keeps the log of an earlier run (a restart)."""
         self._log = open(self.log_path, 'a' if append else 'w')
-        self._interrupted = False
         self.process = spawn(self.command, stdout=self._log, stderr=subprocess.STDOUT,
                              env=self._env, cwd=self._cwd, start_new_session=True)
         return self
@@ -255,21 +253,15 @@ class NodeProcess:
     def alive(self):
         return self.process is not None and self.process.poll() is None
 
-    def interrupt(self):
-        """Send SIGINT (rclpy's clean shutdown) without waiting; :meth:`stop` waits."""
-        if self.process is not None and self.process.poll() is None and not self._interrupted:
-            self.process.send_signal(signal.SIGINT)
-            self._interrupted = True
-
     def stop(self, timeout=STOP_TIMEOUT_S):
-        """Stop (SIGINT unless :meth:`interrupt` sent it) and wait; returns the exit code
+        """Stop (SIGINT, rclpy's clean shutdown) and wait; returns the exit code
         (None if never started).  A process still running after ``timeout`` s is asked for
         its threads' stacks (STACK_DUMP_SIGNAL: they go to its log), then killed.
         """
         if self.process is None:
             return None
         if self.process.poll() is None:
-            self.interrupt()
+            self.process.send_signal(signal.SIGINT)
             try:
                 self._wait(timeout)
             except subprocess.TimeoutExpired:
